@@ -1,0 +1,52 @@
+//! Errors of the tracer.
+
+/// Why [`trace`](crate::trace) refused a request.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ContourError {
+    /// The level lies outside the open interval of levels the field represents faithfully
+    /// ([`ScalarField::band`](crate::ScalarField::band)); a narrow-band level set has no
+    /// contour there, so an empty result would be a lie.
+    #[error("level {level} is outside the field's band ({lo}, {hi})")]
+    LevelOutsideBand {
+        /// The requested level.
+        level: f64,
+        /// Lower end of the band (exclusive).
+        lo: f64,
+        /// Upper end of the band (exclusive).
+        hi: f64,
+    },
+    /// The level is NaN or infinite.
+    #[error("level must be finite")]
+    NonFiniteLevel,
+    /// The field's band is empty or not a number (`lo < hi` must hold).
+    #[error("invalid band ({lo}, {hi}): need lo < hi")]
+    InvalidBand {
+        /// Lower end of the band.
+        lo: f64,
+        /// Upper end of the band.
+        hi: f64,
+    },
+    /// `min_area` is negative or NaN.
+    #[error("min_area must be >= 0, got {0}")]
+    InvalidMinArea(f64),
+    /// A walk reached an edge crossing that another walk had already used. It cannot happen
+    /// when [`ScalarField::value`](crate::ScalarField::value) is a pure function; it guards
+    /// against fields whose values change between reads.
+    #[error("inconsistent field: edge crossing at lattice ({i}, {j}) reached twice")]
+    InconsistentField {
+        /// Lattice i of the edge's first endpoint.
+        i: i32,
+        /// Lattice j of the edge's first endpoint.
+        j: i32,
+    },
+    /// A dense field's value count does not match width × height.
+    #[error("dense field of {width}x{height} needs {} values, got {len}", width * height)]
+    SizeMismatch {
+        /// Requested width.
+        width: usize,
+        /// Requested height.
+        height: usize,
+        /// Number of values supplied.
+        len: usize,
+    },
+}

@@ -1,0 +1,218 @@
+//! The sampled-field abstraction and the dense row-major field.
+
+use crate::ContourError;
+
+/// Value of lattice points outside a field's domain when nothing else is configured: large and
+/// positive ("outside" at every level), yet small enough that the saddle decider's products
+/// stay finite in f64.
+pub const DEFAULT_OUTSIDE: f64 = f32::MAX as f64;
+
+/// A scalar field sampled on the integer lattice `(i, j)` (index space; the caller maps to
+/// world coordinates, e.g. `origin + p * h`).
+///
+/// Values below a level are material ("inside"), values at or above it are outside.
+pub trait ScalarField {
+    /// Value at lattice point `(i, j)`. Points outside the field's domain must return a positive
+    /// ("outside") value so that rings close at the border (virtual padding).
+    fn value(&self, i: i32, j: i32) -> f64;
+
+    /// Calls `f(i, j)` for every candidate cell; cell `(i, j)` spans lattice points `i..=i+1`,
+    /// `j..=j+1`. Must include every cell that has a sign change at any level inside
+    /// [`band`](Self::band). The order must be deterministic.
+    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32));
+
+    /// Open interval of levels the field represents faithfully (a level set:
+    /// `(-background, +background)`); `None` = unbounded.
+    fn band(&self) -> Option<(f64, f64)> {
+        None
+    }
+
+    /// The four corner values of cell `(i, j)` in counter-clockwise order starting at the
+    /// lower left: `[(i, j), (i+1, j), (i+1, j+1), (i, j+1)]`. Override when one lookup can
+    /// serve all four (the tracer calls this once per visited cell).
+    fn cell_corners(&self, i: i32, j: i32) -> [f64; 4] {
+        [
+            self.value(i, j),
+            self.value(i + 1, j),
+            self.value(i + 1, j + 1),
+            self.value(i, j + 1),
+        ]
+    }
+}
+
+/// A dense row-major field of `width × height` samples stored as `f32` (what OpenVDB holds);
+/// `values[0]` sits at lattice point `origin`, `values[x + width * y]` at
+/// `origin + (x, y)`. Points outside read as [`outside`](Self::outside).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DenseField {
+    origin: [i32; 2],
+    width: usize,
+    height: usize,
+    values: Vec<f32>,
+    band: Option<(f64, f64)>,
+    outside: Option<f64>,
+}
+
+impl DenseField {
+    /// Wraps `values` (row-major, `width * height` of them) with `values[0]` at lattice `origin`.
+    ///
+    /// # Errors
+    /// [`ContourError::SizeMismatch`] when `values.len() != width * height`.
+    pub fn new(
+        origin: [i32; 2],
+        width: usize,
+        height: usize,
+        values: Vec<f32>,
+    ) -> Result<Self, ContourError> {
+        if width.checked_mul(height) != Some(values.len()) {
+            return Err(ContourError::SizeMismatch {
+                width,
+                height,
+                len: values.len(),
+            });
+        }
+        Ok(Self {
+            origin,
+            width,
+            height,
+            values,
+            band: None,
+            outside: None,
+        })
+    }
+
+    /// Samples `f(i, j)` at every lattice point of the `width × height` block at `origin`.
+    pub fn from_fn(
+        origin: [i32; 2],
+        width: usize,
+        height: usize,
+        mut f: impl FnMut(i32, i32) -> f32,
+    ) -> Self {
+        let mut values = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                values.push(f(origin[0] + x as i32, origin[1] + y as i32));
+            }
+        }
+        Self {
+            origin,
+            width,
+            height,
+            values,
+            band: None,
+            outside: None,
+        }
+    }
+
+    /// Declares the open band of faithful levels; unless set explicitly, the outside value
+    /// becomes `hi`.
+    pub fn with_band(mut self, lo: f64, hi: f64) -> Self {
+        self.band = Some((lo, hi));
+        self
+    }
+
+    /// Sets the value read outside the domain (must exceed every level traced).
+    ///
+    /// # Panics
+    /// If `outside` is not finite and positive.
+    pub fn with_outside(mut self, outside: f64) -> Self {
+        assert!(
+            outside.is_finite() && outside > 0.0,
+            "outside value must be finite and positive"
+        );
+        self.outside = Some(outside);
+        self
+    }
+
+    /// Value read outside the domain: the explicit one, else the band's upper end, else
+    /// [`DEFAULT_OUTSIDE`].
+    pub fn outside(&self) -> f64 {
+        self.outside
+            .or(self.band.map(|b| b.1))
+            .unwrap_or(DEFAULT_OUTSIDE)
+    }
+
+    /// Lattice coordinates of `values[0]`.
+    pub fn origin(&self) -> [i32; 2] {
+        self.origin
+    }
+
+    /// Number of samples per row.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Number of rows.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The samples, row-major.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// Sample at lattice point `(i, j)`, or `None` outside the domain.
+    #[inline]
+    pub fn get(&self, i: i32, j: i32) -> Option<f32> {
+        let x = usize::try_from(i64::from(i) - i64::from(self.origin[0])).ok()?;
+        let y = usize::try_from(i64::from(j) - i64::from(self.origin[1])).ok()?;
+        (x < self.width && y < self.height).then(|| self.values[x + self.width * y])
+    }
+}
+
+impl ScalarField for DenseField {
+    #[inline]
+    fn value(&self, i: i32, j: i32) -> f64 {
+        self.get(i, j).map_or_else(|| self.outside(), f64::from)
+    }
+
+    /// All cells with at least one corner in the domain (the padding ring included), row by row.
+    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
+        if self.width == 0 || self.height == 0 {
+            return;
+        }
+        let [ox, oy] = self.origin;
+        for j in oy - 1..oy + self.height as i32 {
+            for i in ox - 1..ox + self.width as i32 {
+                f(i, j);
+            }
+        }
+    }
+
+    fn band(&self) -> Option<(f64, f64)> {
+        self.band
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn size_mismatch_is_an_error() {
+        assert!(matches!(
+            DenseField::new([0, 0], 2, 2, vec![0.0; 3]),
+            Err(ContourError::SizeMismatch { len: 3, .. })
+        ));
+    }
+
+    #[test]
+    fn outside_reads_padding_value() {
+        let f = DenseField::new([-1, 2], 2, 1, vec![-1.0, 2.0]).unwrap();
+        assert_eq!(f.value(-1, 2), -1.0);
+        assert_eq!(f.value(0, 2), 2.0);
+        assert_eq!(f.value(1, 2), DEFAULT_OUTSIDE);
+        assert_eq!(f.with_band(-3.0, 3.0).value(-2, 2), 3.0);
+    }
+
+    #[test]
+    fn candidates_include_padding_ring() {
+        let f = DenseField::new([0, 0], 2, 3, vec![0.0; 6]).unwrap();
+        let mut cells = Vec::new();
+        f.for_each_candidate_cell(&mut |i, j| cells.push((i, j)));
+        assert_eq!(cells.len(), 3 * 4);
+        assert_eq!(cells[0], (-1, -1));
+        assert_eq!(*cells.last().unwrap(), (1, 2));
+    }
+}

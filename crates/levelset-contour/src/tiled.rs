@@ -1,0 +1,404 @@
+//! A sparse field of 8×8 tiles, the shape of an OpenVDB leaf layer cut by a plane.
+
+use crate::field::{DenseField, ScalarField, DEFAULT_OUTSIDE};
+use crate::hash::{pack, FxHashMap};
+
+/// Tile edge length in lattice points.
+pub const TILE: i32 = 8;
+
+/// One 8×8 block of samples. Local index of lattice point `(i, j)` is
+/// `i.rem_euclid(8) + 8 * j.rem_euclid(8)`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tile {
+    /// 64 samples, row-major.
+    Dense(Box<[f32; 64]>),
+    /// Every sample has this value (an inactive OpenVDB tile or region).
+    Constant(f32),
+}
+
+impl Tile {
+    #[inline]
+    fn at(&self, local: usize) -> f32 {
+        match self {
+            Tile::Dense(v) => v[local],
+            Tile::Constant(c) => *c,
+        }
+    }
+}
+
+/// A sparse tiled field: 8×8 tiles keyed by tile coordinate (lattice point `(i, j)` lies in
+/// tile `(i.div_euclid(8), j.div_euclid(8))`). Points in no tile read as
+/// [`outside`](Self::outside).
+///
+/// Candidate cells (see [`ScalarField::for_each_candidate_cell`]): every cell with at least
+/// one corner in a [`Tile::Dense`] tile, plus cells straddling two non-dense tiles (or a
+/// non-dense tile and the empty outside) of different values; tiles in sorted key order.
+#[derive(Debug, Clone, Default)]
+pub struct TiledField {
+    tiles: FxHashMap<u64, Tile>,
+    keys: Vec<[i32; 2]>,
+    band: Option<(f64, f64)>,
+    outside: Option<f64>,
+}
+
+#[inline]
+fn tile_of(i: i32, j: i32) -> ([i32; 2], usize) {
+    (
+        [i.div_euclid(TILE), j.div_euclid(TILE)],
+        (i.rem_euclid(TILE) + TILE * j.rem_euclid(TILE)) as usize,
+    )
+}
+
+impl TiledField {
+    /// An empty field with the given band of faithful levels.
+    pub fn new(band: Option<(f64, f64)>) -> Self {
+        Self {
+            band,
+            ..Self::default()
+        }
+    }
+
+    /// Sets the value of points in no tile (must exceed every level traced).
+    ///
+    /// # Panics
+    /// If `outside` is not finite and positive.
+    pub fn with_outside(mut self, outside: f64) -> Self {
+        assert!(
+            outside.is_finite() && outside > 0.0,
+            "outside value must be finite and positive"
+        );
+        self.outside = Some(outside);
+        self
+    }
+
+    /// Value of points in no tile: the explicit one, else the band's upper end, else
+    /// [`DEFAULT_OUTSIDE`].
+    pub fn outside(&self) -> f64 {
+        self.outside
+            .or(self.band.map(|b| b.1))
+            .unwrap_or(DEFAULT_OUTSIDE)
+    }
+
+    /// Inserts (or replaces, returning the old one) the tile at tile coordinate `key`.
+    pub fn insert(&mut self, key: [i32; 2], tile: Tile) -> Option<Tile> {
+        let old = self.tiles.insert(pack(key[0], key[1]), tile);
+        if old.is_none() {
+            let at = self.keys.binary_search(&key).unwrap_err();
+            self.keys.insert(at, key);
+        }
+        old
+    }
+
+    /// The tile at tile coordinate `key`.
+    pub fn tile(&self, key: [i32; 2]) -> Option<&Tile> {
+        self.tiles.get(&pack(key[0], key[1]))
+    }
+
+    /// Tile coordinates in sorted order.
+    pub fn tile_keys(&self) -> &[[i32; 2]] {
+        &self.keys
+    }
+
+    /// Sample at lattice point `(i, j)`, or `None` if no tile holds it.
+    #[inline]
+    pub fn get(&self, i: i32, j: i32) -> Option<f32> {
+        let (key, local) = tile_of(i, j);
+        self.tile(key).map(|t| t.at(local))
+    }
+
+    /// Converts a dense field (tests, small inputs): every 8×8 block touching the domain
+    /// becomes a tile, points of the block outside the domain take the outside value, and
+    /// blocks of one value become [`Tile::Constant`]. Reads identically to `dense` everywhere.
+    pub fn from_dense(dense: &DenseField) -> Self {
+        let mut out = Self {
+            band: dense.band(),
+            outside: Some(dense.outside()),
+            ..Self::default()
+        };
+        if dense.width() == 0 || dense.height() == 0 {
+            return out;
+        }
+        let [ox, oy] = dense.origin();
+        let (lo, _) = tile_of(ox, oy);
+        let (hi, _) = tile_of(
+            ox + dense.width() as i32 - 1,
+            oy + dense.height() as i32 - 1,
+        );
+        for ty in lo[1]..=hi[1] {
+            for tx in lo[0]..=hi[0] {
+                let mut v = Box::new([0f32; 64]);
+                for (n, s) in v.iter_mut().enumerate() {
+                    let i = tx * TILE + n as i32 % TILE;
+                    let j = ty * TILE + n as i32 / TILE;
+                    *s = dense.value(i, j) as f32;
+                }
+                out.insert([tx, ty], compact(v));
+            }
+        }
+        out
+    }
+
+    /// Per-tile linear interpolation `(1 - t) a + t b` (sections between two voxel planes).
+    /// A tile missing on one side reads as that side's outside value; constant ⊕ constant
+    /// stays constant. The band is the intersection of both bands.
+    pub fn lerp(a: &TiledField, b: &TiledField, t: f64) -> TiledField {
+        let mix = |x: f64, y: f64| ((1.0 - t) * x + t * y) as f32;
+        let band = match (a.band, b.band) {
+            (Some(p), Some(q)) => Some((p.0.max(q.0), p.1.min(q.1))),
+            (p, q) => p.or(q),
+        };
+        let mut out = TiledField {
+            band,
+            outside: Some(f64::from(mix(a.outside(), b.outside()))),
+            ..TiledField::default()
+        };
+        let mut keys = a.keys.clone();
+        keys.extend_from_slice(&b.keys);
+        keys.sort_unstable();
+        keys.dedup();
+        let side = |f: &TiledField, key: [i32; 2]| {
+            f.tile(key)
+                .cloned()
+                .unwrap_or(Tile::Constant(f.outside() as f32))
+        };
+        for key in keys {
+            let tile = match (side(a, key), side(b, key)) {
+                (Tile::Constant(x), Tile::Constant(y)) => {
+                    Tile::Constant(mix(f64::from(x), f64::from(y)))
+                }
+                (x, y) => {
+                    let mut v = Box::new([0f32; 64]);
+                    for (n, s) in v.iter_mut().enumerate() {
+                        *s = mix(f64::from(x.at(n)), f64::from(y.at(n)));
+                    }
+                    Tile::Dense(v)
+                }
+            };
+            out.insert(key, tile);
+        }
+        out
+    }
+
+    /// Value of a non-dense tile position (constant tile or empty), `None` for a dense tile.
+    fn flat_value(&self, key: [i32; 2]) -> Option<f32> {
+        match self.tile(key) {
+            Some(Tile::Dense(_)) => None,
+            Some(Tile::Constant(c)) => Some(*c),
+            None => Some(self.outside() as f32),
+        }
+    }
+
+    fn is_dense(&self, key: [i32; 2]) -> bool {
+        matches!(self.tile(key), Some(Tile::Dense(_)))
+    }
+
+    /// Cells with a corner in dense tile `[tx, ty]` that no other dense tile emits: the tile's
+    /// own 64 cells (lower-left corner inside), plus the column to its left and the row below
+    /// when the tiles holding those cells' lower-left corners are not dense. A cell is emitted
+    /// by the first dense tile among its corner tiles in the order lower-left, lower-right,
+    /// upper-left, upper-right, so each comes exactly once.
+    fn dense_tile_cells(&self, tx: i32, ty: i32, f: &mut dyn FnMut(i32, i32)) {
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        let left = !self.is_dense([tx - 1, ty]);
+        let below = !self.is_dense([tx, ty - 1]);
+        if below && !self.is_dense([tx - 1, ty - 1]) && left {
+            f(x0 - 1, y0 - 1);
+        }
+        if below {
+            for i in x0..x0 + TILE - 1 {
+                f(i, y0 - 1);
+            }
+            if !self.is_dense([tx + 1, ty - 1]) {
+                f(x0 + TILE - 1, y0 - 1);
+            }
+        }
+        for j in y0..y0 + TILE {
+            if left {
+                f(x0 - 1, j);
+            }
+            for i in x0..x0 + TILE {
+                f(i, j);
+            }
+        }
+    }
+
+    /// Boundary cells of non-dense tile `[tx, ty]` whose corners differ and touch no dense tile.
+    fn flat_border_cells(&self, tx: i32, ty: i32, out: &mut Vec<(i32, i32)>) {
+        let Some(own) = self.flat_value([tx, ty]) else {
+            return;
+        };
+        let differs = (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| [tx + dx, ty + dy]))
+            .any(|k| self.flat_value(k).is_some_and(|v| v != own));
+        if !differs {
+            return;
+        }
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        let border = (x0 - 1..x0 + TILE).flat_map(|i| {
+            (y0 - 1..y0 + TILE)
+                .filter(move |&j| {
+                    i == x0 - 1 || i == x0 + TILE - 1 || j == y0 - 1 || j == y0 + TILE - 1
+                })
+                .map(move |j| (i, j))
+        });
+        for (i, j) in border {
+            let corners = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let keys = corners.map(|(ci, cj)| tile_of(ci, cj).0);
+            if keys.iter().any(|&k| self.is_dense(k)) {
+                continue;
+            }
+            let v = self.cell_corners(i, j);
+            if v.iter().any(|&x| x != v[0]) {
+                out.push((i, j));
+            }
+        }
+    }
+}
+
+/// Collapses a block of identical samples to a constant tile.
+fn compact(v: Box<[f32; 64]>) -> Tile {
+    if v.iter().all(|&x| x.to_bits() == v[0].to_bits()) {
+        Tile::Constant(v[0])
+    } else {
+        Tile::Dense(v)
+    }
+}
+
+impl ScalarField for TiledField {
+    #[inline]
+    fn value(&self, i: i32, j: i32) -> f64 {
+        self.get(i, j).map_or_else(|| self.outside(), f64::from)
+    }
+
+    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
+        let mut flat = Vec::new();
+        for &[tx, ty] in &self.keys {
+            match self.tile([tx, ty]) {
+                Some(Tile::Dense(_)) => self.dense_tile_cells(tx, ty, f),
+                _ => self.flat_border_cells(tx, ty, &mut flat),
+            }
+        }
+        // Borders between flat regions are rare; sort so each cell comes once, in order.
+        flat.sort_unstable_by_key(|&(i, j)| (j, i));
+        flat.dedup();
+        for (i, j) in flat {
+            f(i, j);
+        }
+    }
+
+    fn band(&self) -> Option<(f64, f64)> {
+        self.band
+    }
+
+    /// One tile lookup when the cell lies inside a tile (49 of 64 cells).
+    #[inline]
+    fn cell_corners(&self, i: i32, j: i32) -> [f64; 4] {
+        let (key, local) = tile_of(i, j);
+        if i.rem_euclid(TILE) < TILE - 1 && j.rem_euclid(TILE) < TILE - 1 {
+            let Some(tile) = self.tile(key) else {
+                return [self.outside(); 4];
+            };
+            let t = TILE as usize;
+            [local, local + 1, local + 1 + t, local + t].map(|n| f64::from(tile.at(n)))
+        } else {
+            [
+                self.value(i, j),
+                self.value(i + 1, j),
+                self.value(i + 1, j + 1),
+                self.value(i, j + 1),
+            ]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeSet;
+
+    fn dense_tile(seed: f32) -> Tile {
+        let mut v = Box::new([0f32; 64]);
+        for (n, s) in v.iter_mut().enumerate() {
+            *s = seed + n as f32;
+        }
+        Tile::Dense(v)
+    }
+
+    #[test]
+    fn lookup_uses_euclidean_tiles() {
+        let mut f = TiledField::new(None);
+        f.insert([-1, 0], dense_tile(0.0));
+        assert_eq!(f.get(-8, 0), Some(0.0));
+        assert_eq!(f.get(-1, 1), Some(15.0));
+        assert_eq!(f.get(0, 0), None);
+        assert_eq!(f.value(0, 0), DEFAULT_OUTSIDE);
+        assert_eq!(
+            f.cell_corners(-8, 0),
+            [0.0, 1.0, 9.0, 8.0],
+            "fast path agrees with value()"
+        );
+    }
+
+    #[test]
+    fn candidates_cover_dense_neighbourhoods_exactly_once() {
+        let mut f = TiledField::new(Some((-3.0, 3.0)));
+        for key in [[0, 0], [1, 0], [1, 1], [3, -2], [2, 2]] {
+            f.insert(key, dense_tile(-30.0));
+        }
+        f.insert([0, 1], Tile::Constant(-3.0));
+        let mut got = Vec::new();
+        f.for_each_candidate_cell(&mut |i, j| got.push((i, j)));
+        let unique: BTreeSet<_> = got.iter().copied().collect();
+        assert_eq!(unique.len(), got.len(), "no duplicates");
+        // Brute force: cells with a corner in a dense tile.
+        let mut want = BTreeSet::new();
+        for j in -30..40 {
+            for i in -30..40 {
+                let touches = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                    .iter()
+                    .any(|&(a, b)| f.is_dense(tile_of(a, b).0));
+                if touches {
+                    want.insert((i, j));
+                }
+            }
+        }
+        assert!(want.is_subset(&unique));
+        // The extra cells are the constant tile's border with the empty outside.
+        for c in unique.difference(&want) {
+            let v = f.cell_corners(c.0, c.1);
+            assert!(v.iter().any(|&x| x != v[0]));
+        }
+        assert!(unique.len() > want.len());
+    }
+
+    #[test]
+    fn from_dense_reads_identically_and_compacts() {
+        let d = DenseField::from_fn([-8, 0], 32, 24, |i, j| if i + j > 30 { 1.0 } else { -1.0 })
+            .with_band(-2.0, 2.0);
+        let t = TiledField::from_dense(&d);
+        for j in -10..30 {
+            for i in -10..30 {
+                assert_eq!(t.value(i, j), d.value(i, j));
+                assert_eq!(t.cell_corners(i, j), d.cell_corners(i, j));
+            }
+        }
+        assert!(t
+            .tile_keys()
+            .iter()
+            .any(|&k| matches!(t.tile(k), Some(Tile::Constant(_)))));
+    }
+
+    #[test]
+    fn lerp_mixes_tiles() {
+        let mut a = TiledField::new(Some((-3.0, 3.0)));
+        let mut b = TiledField::new(Some((-2.0, 3.0)));
+        a.insert([0, 0], Tile::Constant(-1.0));
+        b.insert([0, 0], Tile::Constant(1.0));
+        b.insert([1, 0], dense_tile(0.0));
+        let m = TiledField::lerp(&a, &b, 0.25);
+        assert_eq!(m.tile([0, 0]), Some(&Tile::Constant(-0.5)));
+        assert_eq!(m.band(), Some((-2.0, 3.0)));
+        // Missing in a: a's outside (3) mixed with b's samples.
+        assert_eq!(m.get(9, 0), Some((0.75 * 3.0 + 0.25 * 1.0) as f32));
+    }
+}
