@@ -1,1 +1,96 @@
-fn main(){}
+//! Finds OpenVDB (no pkg-config file exists for it on Debian), Boost, TBB and Imath, then
+//! compiles the C++ shim in cpp/ with cxx-build.
+
+use std::env;
+use std::path::{Path, PathBuf};
+
+const INSTALL_HINT: &str = "install the Debian packages with `scripts/install-deps` \
+(libopenvdb-dev libtbb-dev libboost-dev libimath-dev libblosc-dev pkg-config g++), \
+or point OPENVDB_ROOT, or OPENVDB_INCLUDE_DIR and OPENVDB_LIB_DIR, at an OpenVDB 10+ install";
+
+fn fail(msg: &str) -> ! {
+    // A panic in a build script prints its message plainly: one clear line, not a compiler error.
+    panic!("\n\nlevelset-grid: {msg}\n  -> {INSTALL_HINT}\n");
+}
+
+fn env_path(name: &str) -> Option<PathBuf> {
+    println!("cargo:rerun-if-env-changed={name}");
+    env::var_os(name).map(PathBuf::from)
+}
+
+/// Reads OPENVDB_LIBRARY_{MAJOR,MINOR}_VERSION_NUMBER from version.h.
+fn openvdb_version(include: &Path) -> Option<(u32, u32)> {
+    let text = std::fs::read_to_string(include.join("openvdb/version.h")).ok()?;
+    let number = |key: &str| {
+        text.lines()
+            .find_map(|l| l.trim().strip_prefix("#define ")?.strip_prefix(key))
+            .and_then(|rest| rest.trim().parse().ok())
+    };
+    Some((
+        number("OPENVDB_LIBRARY_MAJOR_VERSION_NUMBER")?,
+        number("OPENVDB_LIBRARY_MINOR_VERSION_NUMBER")?,
+    ))
+}
+
+fn find_openvdb() -> (PathBuf, Option<PathBuf>) {
+    let root = env_path("OPENVDB_ROOT");
+    let include = env_path("OPENVDB_INCLUDE_DIR").or_else(|| root.as_ref().map(|r| r.join("include")));
+    let lib = env_path("OPENVDB_LIB_DIR").or_else(|| root.as_ref().map(|r| r.join("lib")));
+    let candidates: Vec<PathBuf> = match include {
+        Some(dir) => vec![dir],
+        None => ["/usr/include", "/usr/local/include", "/opt/homebrew/include"]
+            .iter()
+            .map(PathBuf::from)
+            .collect(),
+    };
+    for dir in candidates {
+        if let Some((major, minor)) = openvdb_version(&dir) {
+            if major < 10 {
+                fail(&format!(
+                    "OpenVDB {major}.{minor} found in {}, but 10.0 or newer is needed",
+                    dir.display()
+                ));
+            }
+            return (dir, lib);
+        }
+    }
+    fail("OpenVDB headers (openvdb/version.h) not found");
+}
+
+fn main() {
+    let (include, lib) = find_openvdb();
+    let boost = ["/usr/include", "/usr/local/include"]
+        .iter()
+        .map(PathBuf::from)
+        .chain(env_path("BOOST_ROOT").map(|r| r.join("include")))
+        .chain(Some(include.clone()))
+        .any(|d| d.join("boost/version.hpp").exists());
+    if !boost {
+        fail("the Boost headers (boost/version.hpp) are missing: OpenVDB's headers include them");
+    }
+
+    let mut includes = vec![include];
+    for name in ["tbb", "Imath"] {
+        match pkg_config::Config::new().probe(name) {
+            Ok(found) => includes.extend(found.include_paths),
+            Err(e) => fail(&format!("pkg-config cannot find {name}: {e}")),
+        }
+    }
+    if let Some(dir) = &lib {
+        println!("cargo:rustc-link-search=native={}", dir.display());
+    }
+    println!("cargo:rustc-link-lib=openvdb");
+
+    cxx_build::bridge("src/ffi.rs")
+        .file("cpp/levelset_grid.cc")
+        .includes(&includes)
+        .std("c++17")
+        .flag_if_supported("-Wno-deprecated-declarations")
+        .flag_if_supported("-Wno-unused-parameter")
+        .opt_level(2)
+        .compile("levelset_grid_shim");
+
+    for f in ["cpp/levelset_grid.h", "cpp/levelset_grid.cc", "src/ffi.rs"] {
+        println!("cargo:rerun-if-changed={f}");
+    }
+}

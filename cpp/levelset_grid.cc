@@ -1,0 +1,453 @@
+// The only translation unit that includes OpenVDB. It uses OpenVDB's explicitly instantiated
+// entry points (meshToVolume with a NullInterrupter&, createLevelSetSphere/Box, clip, the CSG
+// copies) so that it compiles in seconds rather than re-instantiating those templates.
+#include "levelset-grid/cpp/levelset_grid.h"
+#include "levelset-grid/src/ffi.rs.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Clip.h>
+#include <openvdb/tools/Composite.h>
+#include <openvdb/tools/Dense.h>
+#include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/LevelSetSphere.h>
+#include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/util/NullInterrupter.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+#include <unordered_set>
+#include <vector>
+
+namespace levelset_grid {
+
+using openvdb::Coord;
+using openvdb::FloatGrid;
+using openvdb::FloatTree;
+using openvdb::Vec3d;
+using openvdb::Vec3s;
+using LeafT = FloatTree::LeafNodeType;
+
+struct Grid::Impl {
+    explicit Impl(FloatGrid::Ptr g) : grid(std::move(g)) {}
+    FloatGrid::Ptr grid;
+    // Leaf pointers for batched iteration, built on first use. Grids are never modified after
+    // construction (every operation returns a new grid), so the cache stays valid.
+    mutable std::once_flag leaves_once;
+    mutable std::vector<const LeafT *> leaves;
+
+    const std::vector<const LeafT *> &leaf_array() const {
+        std::call_once(leaves_once, [this] {
+            leaves.reserve(grid->tree().leafCount());
+            for (auto it = grid->tree().cbeginLeaf(); it; ++it) leaves.push_back(it.getLeaf());
+        });
+        return leaves;
+    }
+};
+
+Grid::Grid(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Grid::~Grid() = default;
+
+namespace {
+
+void ensure_init() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+std::unique_ptr<Grid> wrap(FloatGrid::Ptr g) {
+    if (!g) throw std::runtime_error("OpenVDB returned no grid");
+    g->setGridClass(openvdb::GRID_LEVEL_SET);
+    if (g->getName().empty()) g->setName("levelset");
+    return std::make_unique<Grid>(std::make_unique<Grid::Impl>(std::move(g)));
+}
+
+const FloatGrid &G(const Grid &g) { return *g.impl().grid; }
+
+// The Rust wrappers size every slice; these checks keep a wrong size an error, never UB.
+void require(bool ok, const char *what) {
+    if (!ok) throw openvdb::ValueError(std::string("bridge misuse: ") + what);
+}
+
+// Forwards OpenVDB's interrupter calls to Rust (progress bar, cancel flag). OpenVDB calls
+// wasInterrupted from worker threads; the Rust side is Sync.
+struct RustInterrupter : openvdb::util::NullInterrupter {
+    explicit RustInterrupter(const ProgressSink &s) : sink(s) {}
+    bool wasInterrupted(int percent) override { return progress_report(sink, percent); }
+    const ProgressSink &sink;
+};
+
+openvdb::math::Transform::Ptr transform_for(double voxel_size) {
+    return openvdb::math::Transform::createLinearTransform(voxel_size);
+}
+
+// Sections assume the project's convention: voxel (i,j,k) is centred at (i,j,k)*h.
+void check_transform(const FloatGrid &g) {
+    const auto &x = g.transform();
+    const Vec3d o = x.indexToWorld(Vec3d(0, 0, 0));
+    if (!x.isLinear() || !x.hasUniformScale() || o.length() > 1e-12 * x.voxelSize()[0]) {
+        throw openvdb::ValueError(
+            "grid transform is not a uniform scale without offset (voxel (i,j,k) must be "
+            "centred at (i,j,k)*h)");
+    }
+}
+
+void check_same_transform(const FloatGrid &a, const FloatGrid &b) {
+    if (a.transform() != b.transform()) {
+        throw openvdb::ValueError("CSG needs both grids on the same transform (voxel size)");
+    }
+}
+
+int axis_u(int a) { return (a + 1) % 3; }
+int axis_v(int a) { return (a + 2) % 3; }
+
+// Visits every leaf of `node` whose extent along `axis` contains index plane k, descending
+// only into the children in that plane: the cost grows with the nodes the plane cuts.
+template <typename NodeT, typename F>
+void visit_plane_leaves(const NodeT &node, int axis, int k, F &f) {
+    using ChildT = typename NodeT::ChildNodeType;
+    constexpr int N = 1 << NodeT::LOG2DIM;
+    const Coord o = node.origin();
+    Coord c;
+    c[axis] = o[axis] + ((k - o[axis]) / int(ChildT::DIM)) * int(ChildT::DIM);
+    const int u = axis_u(axis), v = axis_v(axis);
+    for (int i = 0; i < N; ++i) {
+        c[u] = o[u] + i * int(ChildT::DIM);
+        for (int j = 0; j < N; ++j) {
+            c[v] = o[v] + j * int(ChildT::DIM);
+            const openvdb::Index n = NodeT::coordToOffset(c);
+            if (!node.isChildMaskOn(n)) continue;
+            const ChildT *child = node.getTable()[n].getChild();
+            if constexpr (std::is_same_v<ChildT, LeafT>) {
+                f(*child);
+            } else {
+                visit_plane_leaves(*child, axis, k, f);
+            }
+        }
+    }
+}
+
+int64_t tile_key(int32_t tu, int32_t tv) {
+    return (int64_t(tu) << 32) ^ int64_t(uint32_t(tv));
+}
+
+}  // namespace
+
+std::unique_ptr<Grid> mesh_to_level_set(rust::Slice<const float> points,
+                                        rust::Slice<const uint32_t> triangles, double voxel_size,
+                                        float exterior_width, float interior_width,
+                                        const ProgressSink &progress) {
+    ensure_init();
+    require(points.size() % 3 == 0 && triangles.size() % 3 == 0, "mesh slices not triples");
+    const size_t n = points.size() / 3;
+    for (uint32_t t : triangles) require(t < n, "triangle index out of range");
+    auto xform = transform_for(voxel_size);
+    // To index space exactly as tools::meshToLevelSet does (in double, then to float), so the
+    // result is identical to OpenVDB's own entry point.
+    std::vector<Vec3s> index_points(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t> &r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+            const Vec3d p = xform->worldToIndex(
+                Vec3d(double(points[3 * i]), double(points[3 * i + 1]), double(points[3 * i + 2])));
+            index_points[i] = Vec3s(float(p[0]), float(p[1]), float(p[2]));
+        }
+    });
+    // Triangles are read in place from Rust memory: openvdb::Vec3I is three packed uint32.
+    static_assert(sizeof(openvdb::Vec3I) == 3 * sizeof(uint32_t), "Vec3I layout");
+    openvdb::tools::QuadAndTriangleDataAdapter<Vec3s, openvdb::Vec3I> mesh(
+        index_points.data(), n, reinterpret_cast<const openvdb::Vec3I *>(triangles.data()),
+        triangles.size() / 3);
+    RustInterrupter interrupter(progress);
+    // Passed as the NullInterrupter base so the precompiled instantiation is used.
+    openvdb::util::NullInterrupter &base = interrupter;
+    return wrap(openvdb::tools::meshToVolume<FloatGrid>(base, mesh, *xform, exterior_width,
+                                                       interior_width, 0, nullptr));
+}
+
+std::unique_ptr<Grid> reference_mesh_to_level_set(rust::Slice<const float> points,
+                                                  rust::Slice<const uint32_t> triangles,
+                                                  double voxel_size, float half_width) {
+    ensure_init();
+    require(points.size() % 3 == 0 && triangles.size() % 3 == 0, "mesh slices not triples");
+    for (uint32_t t : triangles) require(t < points.size() / 3, "triangle index out of range");
+    auto xform = transform_for(voxel_size);
+    std::vector<Vec3s> pts(points.size() / 3);
+    for (size_t i = 0; i < pts.size(); ++i)
+        pts[i] = Vec3s(points[3 * i], points[3 * i + 1], points[3 * i + 2]);
+    std::vector<openvdb::Vec3I> tris(triangles.size() / 3);
+    for (size_t i = 0; i < tris.size(); ++i)
+        tris[i] = openvdb::Vec3I(triangles[3 * i], triangles[3 * i + 1], triangles[3 * i + 2]);
+    openvdb::util::NullInterrupter none;
+    return wrap(openvdb::tools::meshToLevelSet<FloatGrid>(none, *xform, pts, tris, half_width));
+}
+
+std::unique_ptr<Grid> make_sphere(double radius, rust::Slice<const double> center,
+                                  double voxel_size, double half_width) {
+    ensure_init();
+    require(center.size() == 3, "center");
+    return wrap(openvdb::tools::createLevelSetSphere<FloatGrid>(
+        float(radius), openvdb::Vec3f(float(center[0]), float(center[1]), float(center[2])),
+        float(voxel_size), float(half_width)));
+}
+
+std::unique_ptr<Grid> make_box(rust::Slice<const double> min, rust::Slice<const double> max,
+                               double voxel_size, double half_width) {
+    ensure_init();
+    require(min.size() == 3 && max.size() == 3, "box corners");
+    const openvdb::math::BBox<Vec3d> box(Vec3d(min[0], min[1], min[2]),
+                                         Vec3d(max[0], max[1], max[2]));
+    return wrap(openvdb::tools::createLevelSetBox<FloatGrid>(box, *transform_for(voxel_size),
+                                                            half_width));
+}
+
+std::unique_ptr<Grid> csg(const Grid &a, const Grid &b, uint8_t op) {
+    check_same_transform(G(a), G(b));
+    switch (op) {
+        case 0: return wrap(openvdb::tools::csgUnionCopy(G(a), G(b)));
+        case 1: return wrap(openvdb::tools::csgDifferenceCopy(G(a), G(b)));
+        case 2: return wrap(openvdb::tools::csgIntersectionCopy(G(a), G(b)));
+        default: throw openvdb::ValueError("unknown CSG operation");
+    }
+}
+
+std::unique_ptr<Grid> deep_copy(const Grid &g) { return wrap(G(g).deepCopy()); }
+
+std::unique_ptr<Grid> clip(const Grid &g, rust::Slice<const double> min,
+                           rust::Slice<const double> max) {
+    require(min.size() == 3 && max.size() == 3, "clip corners");
+    const openvdb::BBoxd box(Vec3d(min[0], min[1], min[2]), Vec3d(max[0], max[1], max[2]));
+    return wrap(openvdb::tools::clip(G(g), box, true));
+}
+
+double voxel_size(const Grid &g) { return G(g).voxelSize()[0]; }
+float background(const Grid &g) { return G(g).background(); }
+uint64_t active_voxel_count(const Grid &g) { return G(g).activeVoxelCount(); }
+uint64_t leaf_count(const Grid &g) { return G(g).tree().leafCount(); }
+uint64_t memory_usage(const Grid &g) { return G(g).memUsage(); }
+
+bool index_bbox(const Grid &g, rust::Slice<int32_t> out) {
+    require(out.size() == 6, "bbox");
+    const openvdb::CoordBBox b = G(g).evalActiveVoxelBoundingBox();
+    if (b.empty()) return false;
+    for (int i = 0; i < 3; ++i) {
+        out[i] = b.min()[i];
+        out[3 + i] = b.max()[i];
+    }
+    return true;
+}
+
+float min_active_value(const Grid &g) {
+    float m = std::numeric_limits<float>::infinity();
+    for (auto it = G(g).cbeginValueOn(); it; ++it) m = std::min(m, *it);
+    return m;
+}
+
+rust::String grid_name(const Grid &g) { return rust::String(G(g).getName()); }
+void set_grid_name(Grid &g, rust::Str name) { g.impl().grid->setName(std::string(name)); }
+
+bool identical(const Grid &a, const Grid &b) {
+    const FloatGrid &ga = G(a), &gb = G(b);
+    if (ga.transform() != gb.transform() || ga.background() != gb.background() ||
+        ga.activeVoxelCount() != gb.activeVoxelCount())
+        return false;
+    auto acc = gb.getConstAccessor();
+    for (auto it = ga.cbeginValueOn(); it; ++it) {
+        float v;
+        if (!acc.probeValue(it.getCoord(), v) || v != *it) return false;
+    }
+    return true;
+}
+
+void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out) {
+    require(ijk.size() == 3 * out.size(), "values_at sizes");
+    auto acc = G(g).getConstAccessor();
+    for (size_t i = 0; i < out.size(); ++i)
+        out[i] = acc.getValue(Coord(ijk[3 * i], ijk[3 * i + 1], ijk[3 * i + 2]));
+}
+
+namespace {
+// Runs f(accessor, i) over n points in parallel blocks, one accessor per block: accessors
+// cache tree paths and are not thread-safe, the grid itself is only read.
+template <typename F>
+void parallel_points(const FloatGrid &grid, size_t n, F f) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
+                      [&](const tbb::blocked_range<size_t> &r) {
+                          auto acc = grid.getConstAccessor();
+                          for (size_t i = r.begin(); i < r.end(); ++i) f(acc, i);
+                      });
+}
+}  // namespace
+
+void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
+    require(xyz.size() == 3 * out.size(), "sample sizes");
+    const FloatGrid &grid = G(g);
+    const auto &x = grid.transform();
+    parallel_points(grid, out.size(), [&](auto &acc, size_t i) {
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+        float v;
+        openvdb::tools::BoxSampler::sample(acc, p, v);
+        out[i] = v;
+    });
+}
+
+void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
+    require(xyz.size() == out.size() && xyz.size() % 3 == 0, "gradient sizes");
+    const FloatGrid &grid = G(g);
+    const auto &x = grid.transform();
+    const double inv2h = 0.5 / x.voxelSize()[0];
+    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t i) {
+        // Central differences of trilinear samples one voxel apart, at the point itself.
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+        for (int d = 0; d < 3; ++d) {
+            Vec3d e(0.0);
+            e[d] = 1.0;
+            float hi, lo;
+            openvdb::tools::BoxSampler::sample(acc, p + e, hi);
+            openvdb::tools::BoxSampler::sample(acc, p - e, lo);
+            out[3 * i + d] = (double(hi) - double(lo)) * inv2h;
+        }
+    });
+}
+
+size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
+                     rust::Vec<int32_t> &coords, rust::Vec<float> &values) {
+    const auto &leaves = g.impl().leaf_array();
+    const size_t end = std::min(leaves.size(), first_leaf + max_leaves);
+    for (size_t l = first_leaf; l < end; ++l) {
+        for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
+            const Coord c = it.getCoord();
+            coords.push_back(c[0]);
+            coords.push_back(c[1]);
+            coords.push_back(c[2]);
+            values.push_back(*it);
+        }
+    }
+    return end;
+}
+
+void section_tiles(const Grid &g, uint8_t axis, int32_t k, rust::Vec<int32_t> &dense_keys,
+                   rust::Vec<float> &dense_values, rust::Vec<int32_t> &const_keys,
+                   rust::Vec<float> &const_values) {
+    require(axis < 3, "axis");
+    const FloatGrid &grid = G(g);
+    check_transform(grid);
+    const int a = axis, u = axis_u(a), v = axis_v(a);
+    std::unordered_set<int64_t> dense;
+    auto on_leaf = [&](const LeafT &leaf) {
+        const Coord o = leaf.origin();
+        const int32_t tu = o[u] >> 3, tv = o[v] >> 3;
+        dense.insert(tile_key(tu, tv));
+        dense_keys.push_back(tu);
+        dense_keys.push_back(tv);
+        Coord c;
+        c[a] = k - o[a];
+        for (int j = 0; j < 8; ++j) {
+            c[v] = j;
+            for (int i = 0; i < 8; ++i) {
+                c[u] = i;
+                dense_values.push_back(leaf.getValue(LeafT::coordToOffset(o + c)));
+            }
+        }
+    };
+    const auto &root = grid.tree().root();
+    for (auto it = root.cbeginChildOn(); it; ++it) {
+        const Coord o = it->origin();
+        if (k >= o[a] && k < o[a] + int(FloatTree::RootNodeType::ChildNodeType::DIM))
+            visit_plane_leaves(*it, a, k, on_leaf);
+    }
+    // Regions next to the band tiles hold one constant each (an inactive tile or the background,
+    // signed): read it once per neighbouring 8x8 block so cells across tile borders see the sign.
+    auto acc = grid.getConstAccessor();
+    std::unordered_set<int64_t> done;
+    const size_t n = dense_keys.size() / 2;
+    for (size_t t = 0; t < n; ++t) {
+        for (int du = -1; du <= 1; ++du) {
+            for (int dv = -1; dv <= 1; ++dv) {
+                const int32_t tu = dense_keys[2 * t] + du, tv = dense_keys[2 * t + 1] + dv;
+                const int64_t key = tile_key(tu, tv);
+                if (dense.count(key) || !done.insert(key).second) continue;
+                Coord c;
+                c[a] = k;
+                c[u] = tu * 8;
+                c[v] = tv * 8;
+                const_keys.push_back(tu);
+                const_keys.push_back(tv);
+                const_values.push_back(acc.getValue(c));
+            }
+        }
+    }
+}
+
+void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<int32_t> bbox_out,
+                          rust::Vec<float> &values) {
+    require(bbox_out.size() == 4 && axis < 3, "dense plane arguments");
+    const FloatGrid &grid = G(g);
+    check_transform(grid);
+    const int a = axis, u = axis_u(a), v = axis_v(a);
+    const double h = grid.voxelSize()[0];
+    openvdb::CoordBBox all = grid.evalActiveVoxelBoundingBox();
+    for (int i = 0; i < 4; ++i) bbox_out[i] = 0;
+    if (all.empty()) return;
+    // The paper's route: clip a one-voxel slab (k*h + h/2: clip floors both corners to index k),
+    // then copy the slab densely.
+    Vec3d lo = grid.indexToWorld(all.min().asVec3d()), hi = grid.indexToWorld(all.max().asVec3d());
+    lo[a] = hi[a] = k * h + 0.5 * h;
+    const FloatGrid::Ptr slab = openvdb::tools::clip(grid, openvdb::BBoxd(lo, hi), true);
+    openvdb::CoordBBox box = slab->evalActiveVoxelBoundingBox();
+    if (box.empty()) return;
+    openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box);
+    openvdb::tools::copyToDense(*slab, dense);
+    bbox_out[0] = box.min()[u];
+    bbox_out[1] = box.min()[v];
+    bbox_out[2] = box.max()[u];
+    bbox_out[3] = box.max()[v];
+    const int nu = box.max()[u] - box.min()[u] + 1, nv = box.max()[v] - box.min()[v] + 1;
+    values.reserve(size_t(nu) * size_t(nv));
+    Coord c;
+    c[a] = k;
+    for (int j = 0; j < nv; ++j) {
+        c[v] = box.min()[v] + j;
+        for (int i = 0; i < nu; ++i) {
+            c[u] = box.min()[u] + i;
+            values.push_back(dense.getValue(c));
+        }
+    }
+}
+
+void write_vdb(const Grid &g, rust::Str path) {
+    ensure_init();
+    openvdb::io::File file{std::string(path)};
+    file.write(openvdb::GridCPtrVec{g.impl().grid});
+    file.close();
+}
+
+std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name) {
+    ensure_init();
+    openvdb::io::File file{std::string(path)};
+    file.open();
+    std::string wanted(name);
+    for (auto it = file.beginName(); it != file.endName(); ++it) {
+        const std::string gname = it.gridName();
+        if (!wanted.empty() && gname != wanted) continue;
+        const openvdb::GridBase::Ptr meta = file.readGridMetadata(gname);
+        const bool ok = meta->isType<FloatGrid>() && meta->getGridClass() == openvdb::GRID_LEVEL_SET;
+        if (!ok) {
+            if (!wanted.empty())
+                throw openvdb::TypeError("grid '" + gname + "' is not a float level set");
+            continue;
+        }
+        FloatGrid::Ptr grid = openvdb::gridPtrCast<FloatGrid>(file.readGrid(gname));
+        file.close();
+        check_transform(*grid);
+        return wrap(grid);
+    }
+    file.close();
+    if (!wanted.empty()) throw openvdb::LookupError("no grid named '" + wanted + "' in the file");
+    throw openvdb::LookupError("the file holds no float level-set grid");
+}
+
+}  // namespace levelset_grid

@@ -1,0 +1,90 @@
+// The C++ side of the levelset-grid bridge. This header never includes OpenVDB: cxx needs the
+// complete type of every class Rust owns through a UniquePtr, so each class holds only a
+// pointer to a private implementation defined in levelset_grid.cc.
+#pragma once
+
+#include <cstdint>
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "rust/cxx.h"
+
+// Every bridge function returning Result goes through this: any exception (OpenVDB's,
+// std::bad_alloc, or anything else) becomes an Err with its message, never std::terminate.
+namespace rust {
+namespace behavior {
+template <typename Try, typename Fail>
+static void trycatch(Try &&func, Fail &&fail) noexcept try {
+    func();
+} catch (const std::exception &e) {
+    fail(e.what());
+} catch (...) {
+    fail("unknown C++ exception");
+}
+}  // namespace behavior
+}  // namespace rust
+
+namespace levelset_grid {
+
+struct ProgressSink;  // Rust type: progress callback and cancel flag (thread-safe)
+
+class Grid {
+public:
+    struct Impl;
+    explicit Grid(std::unique_ptr<Impl> impl);
+    ~Grid();
+    Impl &impl() const { return *impl_; }
+
+private:
+    std::unique_ptr<Impl> impl_;
+};
+
+// Construction
+std::unique_ptr<Grid> mesh_to_level_set(rust::Slice<const float> points,
+                                        rust::Slice<const uint32_t> triangles, double voxel_size,
+                                        float exterior_width, float interior_width,
+                                        const ProgressSink &progress);
+std::unique_ptr<Grid> reference_mesh_to_level_set(rust::Slice<const float> points,
+                                                  rust::Slice<const uint32_t> triangles,
+                                                  double voxel_size, float half_width);
+std::unique_ptr<Grid> make_sphere(double radius, rust::Slice<const double> center,
+                                  double voxel_size, double half_width);
+std::unique_ptr<Grid> make_box(rust::Slice<const double> min, rust::Slice<const double> max,
+                               double voxel_size, double half_width);
+std::unique_ptr<Grid> csg(const Grid &a, const Grid &b, uint8_t op);
+std::unique_ptr<Grid> deep_copy(const Grid &g);
+std::unique_ptr<Grid> clip(const Grid &g, rust::Slice<const double> min,
+                           rust::Slice<const double> max);
+
+// Properties
+double voxel_size(const Grid &g);
+float background(const Grid &g);
+uint64_t active_voxel_count(const Grid &g);
+uint64_t leaf_count(const Grid &g);
+uint64_t memory_usage(const Grid &g);
+bool index_bbox(const Grid &g, rust::Slice<int32_t> out);
+float min_active_value(const Grid &g);
+rust::String grid_name(const Grid &g);
+void set_grid_name(Grid &g, rust::Str name);
+bool identical(const Grid &a, const Grid &b);
+
+// Batched reads (one FFI crossing per batch)
+void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out);
+void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
+void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
+size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
+                     rust::Vec<int32_t> &coords, rust::Vec<float> &values);
+
+// Cross-sections: the 8x8 tiles of one voxel plane (sparse), or the plane from a clipped slab
+void section_tiles(const Grid &g, uint8_t axis, int32_t k, rust::Vec<int32_t> &dense_keys,
+                   rust::Vec<float> &dense_values, rust::Vec<int32_t> &const_keys,
+                   rust::Vec<float> &const_values);
+void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<int32_t> bbox_out,
+                          rust::Vec<float> &values);
+
+// Files
+void write_vdb(const Grid &g, rust::Str path);
+std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name);
+
+}  // namespace levelset_grid

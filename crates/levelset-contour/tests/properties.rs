@@ -1,0 +1,113 @@
+//! Property tests on random dense fields with exact zeros and saddles.
+
+mod common;
+
+use common::*;
+use levelset_contour::*;
+use proptest::prelude::*;
+
+#[derive(Debug, Clone)]
+struct Case {
+    field: DenseField,
+    level: f64,
+}
+
+fn sample() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        // Small integers (scaled) make exact zeros, ties and saddles with centre exactly 0.
+        3 => prop::sample::select(vec![-2.0f32, -1.0, 0.0, 1.0, 2.0]).prop_map(|v| v * 0.5),
+        2 => -2.0f32..2.0,
+    ]
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    (1usize..=24, 1usize..=24, -12i32..12, -12i32..12, any::<bool>())
+        .prop_flat_map(|(w, h, ox, oy, banded)| {
+            (
+                prop::collection::vec(sample(), w * h),
+                prop_oneof![Just(0.0), Just(0.5), Just(-0.5), -1.5f64..1.5],
+            )
+                .prop_map(move |(values, level)| {
+                    let field = DenseField::new([ox, oy], w, h, values).unwrap();
+                    let field = if banded { field.with_band(-3.0, 3.0) } else { field };
+                    Case { field, level }
+                })
+        })
+}
+
+fn keep_all(level: f64) -> TraceOptions {
+    TraceOptions {
+        level,
+        min_area: 0.0,
+    }
+}
+
+fn extent(f: &DenseField) -> ([i32; 2], [i32; 2]) {
+    let o = f.origin();
+    (o, [o[0] + f.width() as i32 - 1, o[1] + f.height() as i32 - 1])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn rings_are_closed_simple_disjoint_and_wound_by_nesting(c in case()) {
+        let out = trace(&c.field, &keep_all(c.level)).unwrap();
+        prop_assert_eq!(out.dropped_specks, 0);
+        for r in &out.rings {
+            check_ring_basic(r).map_err(TestCaseError::fail)?;
+        }
+        check_simple_disjoint(&out.rings).map_err(TestCaseError::fail)?;
+        check_winding_parity(&out.rings).map_err(TestCaseError::fail)?;
+        let (lo, hi) = extent(&c.field);
+        check_edge_coverage(&c.field, &out.rings, c.level, lo, hi).map_err(TestCaseError::fail)?;
+        // Same field, same rings in the same order.
+        prop_assert_eq!(&trace(&c.field, &keep_all(c.level)).unwrap(), &out);
+    }
+
+    #[test]
+    fn tiled_route_matches_dense_route(c in case()) {
+        let tiled = TiledField::from_dense(&c.field);
+        for opts in [keep_all(c.level), TraceOptions::at_level(c.level)] {
+            let d = trace(&c.field, &opts).unwrap();
+            let t = trace(&tiled, &opts).unwrap();
+            prop_assert_eq!(canonical(&d.rings), canonical(&t.rings));
+            prop_assert_eq!(d.dropped_specks, t.dropped_specks);
+        }
+    }
+
+    #[test]
+    fn assembly_accounts_for_every_ring(c in case()) {
+        let rings = trace(&c.field, &TraceOptions::at_level(c.level)).unwrap().rings;
+        let n = rings.len();
+        let signed: f64 = rings.iter().map(Ring::signed_area).sum();
+        let polys = assemble_polygons(rings);
+        prop_assert_eq!(polys.iter().map(|p| 1 + p.holes.len()).sum::<usize>(), n);
+        let area: f64 = polys.iter().map(Polygon::area).sum();
+        prop_assert!((area + signed).abs() < 1e-9 * (1.0 + area.abs()));
+        for p in &polys {
+            prop_assert!(p.outer.is_clockwise());
+            for h in &p.holes {
+                prop_assert!(!h.is_clockwise());
+                prop_assert!(p.outer.contains(h.points[0]));
+            }
+        }
+    }
+
+    #[test]
+    fn simplification_keeps_rings_valid(c in case(), tol in 0.5f64..2.0) {
+        let rings = trace(&c.field, &TraceOptions::at_level(c.level)).unwrap().rings;
+        let simple = simplify_rings(&rings, tol);
+        prop_assert_eq!(simple.len(), rings.len());
+        for (s, r) in simple.iter().zip(&rings) {
+            check_ring_basic(s).map_err(TestCaseError::fail)?;
+            prop_assert!(s.len() <= r.len());
+            prop_assert_eq!(s.is_clockwise(), r.is_clockwise());
+            prop_assert!(s.points.iter().all(|p| r.points.contains(p)));
+        }
+        check_simple_disjoint(&simple).map_err(TestCaseError::fail)?;
+        for k in 0..rings.len() {
+            prop_assert_eq!(depth(&simple, k), depth(&rings, k), "ring {} changed nesting", k);
+        }
+    }
+}

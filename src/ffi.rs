@@ -1,0 +1,134 @@
+//! The one bridge to the C++ shim in `cpp/` (private). Every function that can throw returns
+//! `Result`; the shim's `trycatch` turns any C++ exception into the `Err` message, which
+//! [`crate::Error::from_cxx`] maps onto the public error type.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Progress callback type: receives a fraction in [0, 1].
+pub(crate) type ProgressFn = Arc<dyn Fn(f32) + Send + Sync>;
+
+/// Receives OpenVDB's interrupter calls during a build: reports progress and answers whether
+/// to stop. OpenVDB calls it from its worker threads, hence only shared, thread-safe state.
+pub(crate) struct ProgressSink {
+    progress: Option<ProgressFn>,
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+impl ProgressSink {
+    pub(crate) fn new(progress: Option<ProgressFn>, cancel: Option<Arc<AtomicBool>>) -> Self {
+        Self { progress, cancel }
+    }
+
+    /// Whether the caller's cancel flag is set (checked again after OpenVDB returns, since an
+    /// interrupted meshToVolume hands back a partial grid without any error).
+    pub(crate) fn cancelled(&self) -> bool {
+        self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+}
+
+fn progress_report(sink: &ProgressSink, percent: i32) -> bool {
+    if let (Some(f), true) = (&sink.progress, percent >= 0) {
+        // A panicking user callback must not unwind into C++.
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            f(percent.clamp(0, 100) as f32 / 100.0)
+        }));
+    }
+    sink.cancelled()
+}
+
+#[cxx::bridge(namespace = "levelset_grid")]
+pub(crate) mod bridge {
+    extern "Rust" {
+        type ProgressSink;
+        fn progress_report(sink: &ProgressSink, percent: i32) -> bool;
+    }
+
+    unsafe extern "C++" {
+        include!("levelset-grid/cpp/levelset_grid.h");
+
+        /// An OpenVDB float grid (level set), owned through a private implementation.
+        type Grid;
+
+        fn mesh_to_level_set(
+            points: &[f32],
+            triangles: &[u32],
+            voxel_size: f64,
+            exterior_width: f32,
+            interior_width: f32,
+            progress: &ProgressSink,
+        ) -> Result<UniquePtr<Grid>>;
+        fn reference_mesh_to_level_set(
+            points: &[f32],
+            triangles: &[u32],
+            voxel_size: f64,
+            half_width: f32,
+        ) -> Result<UniquePtr<Grid>>;
+        fn make_sphere(
+            radius: f64,
+            center: &[f64],
+            voxel_size: f64,
+            half_width: f64,
+        ) -> Result<UniquePtr<Grid>>;
+        fn make_box(
+            min: &[f64],
+            max: &[f64],
+            voxel_size: f64,
+            half_width: f64,
+        ) -> Result<UniquePtr<Grid>>;
+        fn csg(a: &Grid, b: &Grid, op: u8) -> Result<UniquePtr<Grid>>;
+        fn deep_copy(g: &Grid) -> Result<UniquePtr<Grid>>;
+        fn clip(g: &Grid, min: &[f64], max: &[f64]) -> Result<UniquePtr<Grid>>;
+
+        fn voxel_size(g: &Grid) -> f64;
+        fn background(g: &Grid) -> f32;
+        fn active_voxel_count(g: &Grid) -> u64;
+        fn leaf_count(g: &Grid) -> u64;
+        fn memory_usage(g: &Grid) -> u64;
+        fn index_bbox(g: &Grid, out: &mut [i32]) -> Result<bool>;
+        fn min_active_value(g: &Grid) -> f32;
+        fn grid_name(g: &Grid) -> Result<String>;
+        fn set_grid_name(g: Pin<&mut Grid>, name: &str) -> Result<()>;
+        fn identical(a: &Grid, b: &Grid) -> Result<bool>;
+
+        fn values_at(g: &Grid, ijk: &[i32], out: &mut [f32]) -> Result<()>;
+        fn sample_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
+        fn gradient_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
+        fn active_voxels(
+            g: &Grid,
+            first_leaf: usize,
+            max_leaves: usize,
+            coords: &mut Vec<i32>,
+            values: &mut Vec<f32>,
+        ) -> Result<usize>;
+
+        fn section_tiles(
+            g: &Grid,
+            axis: u8,
+            k: i32,
+            dense_keys: &mut Vec<i32>,
+            dense_values: &mut Vec<f32>,
+            const_keys: &mut Vec<i32>,
+            const_values: &mut Vec<f32>,
+        ) -> Result<()>;
+        fn dense_plane_via_clip(
+            g: &Grid,
+            axis: u8,
+            k: i32,
+            bbox_out: &mut [i32],
+            values: &mut Vec<f32>,
+        ) -> Result<()>;
+
+        fn write_vdb(g: &Grid, path: &str) -> Result<()>;
+        fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
+    }
+}
+
+// SAFETY: a Grid owns its OpenVDB grid exclusively (no other handle to it exists), so moving it
+// to another thread is sound.
+unsafe impl Send for bridge::Grid {}
+// SAFETY: every `&Grid` function of the shim only reads the tree, and each read builds its own
+// ValueAccessor (accessors cache node pointers and are the only non-thread-safe part of a read).
+// The one lazily built cache (the leaf array) is guarded by std::call_once. Mutation needs
+// `Pin<&mut Grid>`, which Rust's borrow rules make exclusive.
+unsafe impl Sync for bridge::Grid {}

@@ -1,0 +1,370 @@
+//! [`LevelSetGrid`]: a narrow-band signed distance grid (OpenVDB `FloatGrid`, level-set class).
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use cxx::UniquePtr;
+use glam::{DVec3, IVec3};
+
+use crate::ffi::{bridge, ProgressFn, ProgressSink};
+use crate::{Error, Result, TriangleMesh};
+
+/// Default narrow-band half width in voxels (OpenVDB's `LEVEL_SET_HALF_WIDTH`).
+pub const DEFAULT_HALF_WIDTH: f32 = 3.0;
+
+/// Default memory limit for a build: 16 GiB, leaving room on a 24 GiB machine for OpenVDB's
+/// temporary grids during meshToVolume.
+pub const DEFAULT_MEMORY_LIMIT: u64 = 16 << 30;
+
+/// How to turn a mesh into a level set.
+///
+/// ```
+/// use levelset_grid::BuildSettings;
+/// let s = BuildSettings::new(0.2).half_width(3.0);
+/// assert_eq!(s.voxel_size, 0.2);
+/// ```
+#[derive(Clone)]
+pub struct BuildSettings {
+    /// Voxel edge length h, world units (> 0).
+    pub voxel_size: f64,
+    /// Narrow band outside the surface, in voxels (>= 1).
+    pub exterior_width: f32,
+    /// Narrow band inside the surface, in voxels (>= 1).
+    pub interior_width: f32,
+    /// Refuse to build when the estimated memory exceeds this many bytes.
+    pub memory_limit: u64,
+    progress: Option<ProgressFn>,
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+impl std::fmt::Debug for BuildSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BuildSettings")
+            .field("voxel_size", &self.voxel_size)
+            .field("exterior_width", &self.exterior_width)
+            .field("interior_width", &self.interior_width)
+            .field("memory_limit", &self.memory_limit)
+            .field("progress", &self.progress.is_some())
+            .field("cancel", &self.cancel.is_some())
+            .finish()
+    }
+}
+
+impl BuildSettings {
+    /// Settings with voxel size `h` (world units) and the default half width of 3 voxels.
+    pub fn new(voxel_size: f64) -> Self {
+        Self {
+            voxel_size,
+            exterior_width: DEFAULT_HALF_WIDTH,
+            interior_width: DEFAULT_HALF_WIDTH,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
+            progress: None,
+            cancel: None,
+        }
+    }
+
+    /// Sets both band half widths, in voxels (the paper used 1).
+    pub fn half_width(mut self, voxels: f32) -> Self {
+        self.exterior_width = voxels;
+        self.interior_width = voxels;
+        self
+    }
+
+    /// Sets the memory limit in bytes.
+    pub fn memory_limit(mut self, bytes: u64) -> Self {
+        self.memory_limit = bytes;
+        self
+    }
+
+    /// Calls `f` with the build's progress in [0, 1], possibly from OpenVDB's worker threads.
+    pub fn on_progress(mut self, f: impl Fn(f32) + Send + Sync + 'static) -> Self {
+        self.progress = Some(Arc::new(f));
+        self
+    }
+
+    /// A flag that cancels the build when set; the build then returns [`Error::Cancelled`].
+    pub fn cancel_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    fn validate(&self) -> Result<()> {
+        check_voxel_size(self.voxel_size)?;
+        for (name, w) in [("exterior_width", self.exterior_width), ("interior_width", self.interior_width)] {
+            if !(w.is_finite() && w >= 1.0) {
+                return Err(Error::param(name, format!("half width must be at least 1 voxel, got {w}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Estimated narrow-band voxels and bytes for `mesh`: the band covers about
+    /// area / h² × (exterior + interior) voxels; leaves (8³ voxels, ~2.1 KiB) are partly filled,
+    /// and meshToVolume holds temporary grids of similar size while it works.
+    fn estimate(&self, mesh: &TriangleMesh) -> (u64, u64) {
+        let h = self.voxel_size;
+        let band = f64::from(self.exterior_width + self.interior_width);
+        let voxels = mesh.surface_area() / (h * h) * band;
+        let leaves = mesh.surface_area() / (64.0 * h * h) * (1.0 + band / 8.0) * 2.0;
+        let bytes = leaves * 2200.0 * 3.0;
+        (voxels.min(u64::MAX as f64) as u64, bytes.min(u64::MAX as f64) as u64)
+    }
+}
+
+pub(crate) fn check_voxel_size(h: f64) -> Result<()> {
+    if h.is_finite() && h > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param("voxel_size", format!("must be finite and > 0, got {h}")))
+    }
+}
+
+/// An axis-aligned box of voxel indices, both corners inclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IndexBox {
+    /// Lowest voxel index on each axis.
+    pub min: IVec3,
+    /// Highest voxel index on each axis (inclusive).
+    pub max: IVec3,
+}
+
+/// A narrow-band signed distance grid: negative inside material, positive outside, in world
+/// units; voxel (i, j, k) is centred at world (i·h, j·h, k·h). Inactive voxels carry
+/// ±background with the correct sign.
+///
+/// Grids are immutable: every operation (CSG, clip) returns a new grid.
+///
+/// ```
+/// use levelset_grid::LevelSetGrid;
+/// use glam::DVec3;
+/// let g = LevelSetGrid::sphere(DVec3::ZERO, 2.0, 0.1, 3.0)?;
+/// let d = g.sample(&[DVec3::new(2.0, 0.0, 0.0), DVec3::ZERO])?;
+/// assert!(d[0].abs() < 0.005);               // on the surface
+/// assert_eq!(d[1] as f32, -g.background());  // deep inside: -background
+/// # Ok::<(), levelset_grid::Error>(())
+/// ```
+pub struct LevelSetGrid {
+    pub(crate) inner: UniquePtr<bridge::Grid>,
+}
+
+impl std::fmt::Debug for LevelSetGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LevelSetGrid")
+            .field("voxel_size", &self.voxel_size())
+            .field("active_voxels", &self.active_voxel_count())
+            .finish()
+    }
+}
+
+impl LevelSetGrid {
+    pub(crate) fn wrap(r: std::result::Result<UniquePtr<bridge::Grid>, cxx::Exception>) -> Result<Self> {
+        let inner = r.map_err(Error::from_cxx)?;
+        if inner.is_null() {
+            return Err(Error::OpenVdb { kind: "Exception".into(), message: "no grid returned".into() });
+        }
+        Ok(Self { inner })
+    }
+
+    pub(crate) fn raw(&self) -> &bridge::Grid {
+        // `inner` is never null: `wrap` checks.
+        self.inner.as_ref().expect("grid pointer checked at construction")
+    }
+
+    /// Builds the level set of a closed mesh with OpenVDB's meshToVolume (the routine behind
+    /// `tools::meshToLevelSet`), after checking the settings and the estimated memory.
+    ///
+    /// Errors: [`Error::InvalidParameter`] for a bad voxel size or half width,
+    /// [`Error::TooLarge`] above the memory limit, [`Error::Cancelled`] if the cancel flag was
+    /// set, and [`Error::InvalidMesh`] when OpenVDB silently produced a wrong grid: empty (the
+    /// mesh is smaller than a voxel), or without any interior (an open mesh whose holes are
+    /// wider than about 2.5 voxels lets the sign flood fill leak everywhere).
+    pub fn from_mesh(mesh: &TriangleMesh, settings: &BuildSettings) -> Result<Self> {
+        settings.validate()?;
+        let (lo, hi) = mesh.bbox();
+        let extent = (hi - lo).as_dvec3().max_element() / settings.voxel_size;
+        if extent > f64::from(1u32 << 30) {
+            return Err(Error::param(
+                "voxel_size",
+                format!("{} is too small for a part of extent {}: index range overflows", settings.voxel_size, (hi - lo).max_element()),
+            ));
+        }
+        let (voxels, bytes) = settings.estimate(mesh);
+        if bytes > settings.memory_limit {
+            return Err(Error::TooLarge { estimated_voxels: voxels, estimated_bytes: bytes, limit_bytes: settings.memory_limit });
+        }
+        let points: &[f32] = bytemuck::cast_slice(mesh.vertices());
+        let tris: &[u32] = bytemuck::cast_slice(mesh.triangles());
+        let sink = ProgressSink::new(settings.progress.clone(), settings.cancel.clone());
+        let result = bridge::mesh_to_level_set(
+            points,
+            tris,
+            settings.voxel_size,
+            settings.exterior_width,
+            settings.interior_width,
+            &sink,
+        );
+        // OpenVDB returns the partial grid of an interrupted build without an error.
+        if sink.cancelled() {
+            return Err(Error::Cancelled);
+        }
+        let grid = Self::wrap(result)?;
+        grid.check_built()?;
+        Ok(grid)
+    }
+
+    fn check_built(&self) -> Result<()> {
+        let invalid = |reason: String| Err(Error::InvalidMesh { file: None, reason });
+        if self.active_voxel_count() == 0 {
+            return invalid("OpenVDB produced an empty grid: the mesh is degenerate or smaller than a voxel; use a smaller voxel size".into());
+        }
+        if bridge::min_active_value(self.raw()) >= 0.0 {
+            return invalid(
+                "OpenVDB produced a grid with no interior (no voxel inside material): the mesh is open \
+                 (holes wider than ~2.5 voxels let the inside/outside fill leak) or inside-out; close \
+                 the mesh's holes, or try a larger voxel size"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+
+    /// A deep copy (fails only when memory runs out).
+    pub fn try_clone(&self) -> Result<Self> {
+        Self::wrap(bridge::deep_copy(self.raw()))
+    }
+
+    /// Voxel edge length h, world units.
+    pub fn voxel_size(&self) -> f64 {
+        bridge::voxel_size(self.raw())
+    }
+
+    /// Background value: the distance (world units) carried by inactive voxels, positive
+    /// outside and negated inside. For a level set built with half width w: w·h.
+    pub fn background(&self) -> f32 {
+        bridge::background(self.raw())
+    }
+
+    /// Exterior narrow-band half width in voxels (background / h).
+    pub fn half_width(&self) -> f64 {
+        f64::from(self.background()) / self.voxel_size()
+    }
+
+    /// Number of active (narrow-band) voxels.
+    pub fn active_voxel_count(&self) -> u64 {
+        bridge::active_voxel_count(self.raw())
+    }
+
+    /// Number of leaf nodes (8×8×8 voxel blocks).
+    pub fn leaf_count(&self) -> u64 {
+        bridge::leaf_count(self.raw())
+    }
+
+    /// Memory used by the grid's tree, bytes.
+    pub fn memory_usage(&self) -> u64 {
+        bridge::memory_usage(self.raw())
+    }
+
+    /// Bounding box of the active voxels in index space, or `None` for an empty grid.
+    pub fn index_bbox(&self) -> Option<IndexBox> {
+        let mut b = [0i32; 6];
+        match bridge::index_bbox(self.raw(), &mut b) {
+            Ok(true) => Some(IndexBox { min: IVec3::new(b[0], b[1], b[2]), max: IVec3::new(b[3], b[4], b[5]) }),
+            _ => None,
+        }
+    }
+
+    /// Bounding box of the active voxel centres in world units `(min, max)`.
+    pub fn world_bbox(&self) -> Option<(DVec3, DVec3)> {
+        let h = self.voxel_size();
+        self.index_bbox().map(|b| (b.min.as_dvec3() * h, b.max.as_dvec3() * h))
+    }
+
+    /// The grid's name (stored in .vdb files).
+    pub fn name(&self) -> Result<String> {
+        bridge::grid_name(self.raw()).map_err(Error::from_cxx)
+    }
+
+    /// Sets the grid's name.
+    pub fn set_name(&mut self, name: &str) -> Result<()> {
+        bridge::set_grid_name(self.inner.pin_mut(), name).map_err(Error::from_cxx)
+    }
+
+    /// Stored values at voxel indices (active or not), world units. One FFI call per batch.
+    pub fn values_at(&self, ijk: &[IVec3]) -> Result<Vec<f32>> {
+        let flat: Vec<i32> = ijk.iter().flat_map(|c| c.to_array()).collect();
+        let mut out = vec![0f32; ijk.len()];
+        bridge::values_at(self.raw(), &flat, &mut out).map_err(Error::from_cxx)?;
+        Ok(out)
+    }
+
+    /// Trilinear samples of the distance at world points, world units. Runs in parallel
+    /// (TBB), one FFI call for the batch.
+    pub fn sample(&self, points: &[DVec3]) -> Result<Vec<f64>> {
+        let mut out = vec![0f64; points.len()];
+        bridge::sample_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;
+        Ok(out)
+    }
+
+    /// Gradients of the distance at world points (world frame, per unit length): central
+    /// differences of trilinear samples one voxel apart, at the point itself. Near the surface
+    /// |∇φ| ≈ 1; well below 1 means the band is too thin there.
+    pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
+        let mut out = vec![0f64; points.len() * 3];
+        bridge::gradient_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;
+        Ok(out.chunks_exact(3).map(|g| DVec3::new(g[0], g[1], g[2])).collect())
+    }
+
+    /// Whether each world point is inside material (trilinear distance < 0).
+    pub fn is_inside(&self, points: &[DVec3]) -> Result<Vec<bool>> {
+        Ok(self.sample(points)?.into_iter().map(|d| d < 0.0).collect())
+    }
+
+    /// Calls `f(coords, values)` with the active voxels, `leaves_per_batch` leaves (up to 512
+    /// voxels each) at a time, in a fixed order. One FFI call per batch.
+    pub fn for_each_active_batch(
+        &self,
+        leaves_per_batch: usize,
+        mut f: impl FnMut(&[IVec3], &[f32]),
+    ) -> Result<()> {
+        let per = leaves_per_batch.max(1);
+        let (mut coords, mut values) = (Vec::new(), Vec::new());
+        let mut next = 0usize;
+        let total = self.leaf_count() as usize;
+        while next < total {
+            coords.clear();
+            values.clear();
+            next = bridge::active_voxels(self.raw(), next, per, &mut coords, &mut values).map_err(Error::from_cxx)?;
+            let ijk: Vec<IVec3> = coords.chunks_exact(3).map(|c| IVec3::new(c[0], c[1], c[2])).collect();
+            f(&ijk, &values);
+        }
+        Ok(())
+    }
+
+    /// A new grid holding only the part of this one inside the world box `[min, max]`
+    /// (OpenVDB `tools::clip`). Note that clip floors both corners to index space: a plane at
+    /// z = 0.19 with h = 0.2 selects index 0, so pass k·h + h/2 to select index plane k.
+    pub fn clip(&self, min: DVec3, max: DVec3) -> Result<Self> {
+        if !(min.is_finite() && max.is_finite()) || min.cmpgt(max).any() {
+            return Err(Error::param("clip box", format!("needs finite min <= max, got {min} .. {max}")));
+        }
+        Self::wrap(bridge::clip(self.raw(), &min.to_array(), &max.to_array()))
+    }
+
+    /// Whether both grids have the same transform, background, active voxels and values,
+    /// bit for bit.
+    pub fn identical(&self, other: &Self) -> bool {
+        bridge::identical(self.raw(), other.raw()).unwrap_or(false)
+    }
+}
+
+impl Clone for LevelSetGrid {
+    /// Deep copy. Panics only if memory runs out; use [`LevelSetGrid::try_clone`] to handle that.
+    fn clone(&self) -> Self {
+        self.try_clone().expect("out of memory copying a LevelSetGrid")
+    }
+}
+
+/// Zero-copy view of points as x, y, z triples for the bridge.
+pub(crate) fn dvec3_flat(points: &[DVec3]) -> &[f64] {
+    bytemuck::cast_slice(points)
+}

@@ -1,0 +1,255 @@
+//! Triangle meshes: STL (binary and ASCII) and OBJ input, vertex welding, validation.
+
+use std::collections::HashMap;
+use std::io::{BufRead, Read};
+use std::path::Path;
+
+use glam::Vec3;
+
+use crate::{Error, Result};
+
+/// An indexed triangle mesh in world units (the file's units times any scale applied).
+///
+/// Vertices are welded: bit-identical positions share one index, so [`TriangleMesh::is_closed`]
+/// sees the mesh's real connectivity even for STL files, which repeat every vertex.
+///
+/// ```
+/// use levelset_grid::TriangleMesh;
+/// use glam::Vec3;
+/// // A tetrahedron, wound with outward normals.
+/// let v = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+/// let mesh = TriangleMesh::new(v, vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])?;
+/// assert!(mesh.is_closed());
+/// assert_eq!(mesh.triangle_count(), 4);
+/// # Ok::<(), levelset_grid::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriangleMesh {
+    vertices: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl TriangleMesh {
+    /// Builds a mesh from vertices (world units) and triangles (indices into `vertices`),
+    /// welding duplicate vertices. Fails with [`Error::InvalidMesh`] on non-finite coordinates,
+    /// out-of-range indices, or when no triangle has a non-zero area.
+    pub fn new(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<Self> {
+        Self::checked(vertices, triangles, None)
+    }
+
+    fn checked(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>, source: Option<&str>) -> Result<Self> {
+        let invalid = |reason: String| Error::InvalidMesh { file: source.map(str::to_string), reason };
+        if triangles.is_empty() {
+            return Err(invalid("the mesh has no triangles".into()));
+        }
+        if let Some(i) = vertices.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(format!("vertex {i} has a non-finite coordinate {:?}", vertices[i])));
+        }
+        let n = vertices.len();
+        if let Some((t, tri)) = triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
+            return Err(invalid(format!(
+                "triangle {t} refers to vertex {} but the mesh has {n} vertices",
+                tri.iter().max().unwrap_or(&0)
+            )));
+        }
+        let mesh = Self::welded(&vertices, &triangles);
+        if mesh.surface_area() <= 0.0 || !mesh.triangles.iter().any(|t| mesh.triangle_area(t) > 0.0) {
+            return Err(invalid(format!(
+                "all {} triangles are degenerate (zero area)",
+                mesh.triangles.len()
+            )));
+        }
+        Ok(mesh)
+    }
+
+    /// Merges bit-identical positions (after mapping -0.0 to 0.0).
+    fn welded(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Self {
+        let mut index: HashMap<[u32; 3], u32> = HashMap::with_capacity(vertices.len());
+        let mut out = Vec::with_capacity(vertices.len());
+        let remap: Vec<u32> = vertices
+            .iter()
+            .map(|v| {
+                let v = *v + Vec3::ZERO; // -0.0 + 0.0 == +0.0
+                *index.entry([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]).or_insert_with(|| {
+                    out.push(v);
+                    (out.len() - 1) as u32
+                })
+            })
+            .collect();
+        let triangles = triangles.iter().map(|t| t.map(|i| remap[i as usize])).collect();
+        Self { vertices: out, triangles }
+    }
+
+    /// Reads an STL (binary or ASCII) or OBJ file, chosen by extension (`.stl`, `.obj`).
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let io = |source| Error::Io { path: path.to_path_buf(), source };
+        match ext.as_deref() {
+            Some("stl") => {
+                let bytes = std::fs::read(path).map_err(io)?;
+                Self::parse_stl(&bytes, path)
+            }
+            Some("obj") => {
+                let file = std::fs::File::open(path).map_err(io)?;
+                Self::parse_obj(std::io::BufReader::new(file), path)
+            }
+            _ => Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: "unknown mesh format: expected a .stl or .obj file".into(),
+            }),
+        }
+    }
+
+    /// Reads an STL (binary or ASCII) from any reader. `name` is used in error messages.
+    pub fn from_stl_reader(mut reader: impl Read, name: &str) -> Result<Self> {
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).map_err(|source| Error::Io { path: name.into(), source })?;
+        Self::parse_stl(&bytes, Path::new(name))
+    }
+
+    /// Reads a Wavefront OBJ (all objects merged, polygons triangulated) from any reader.
+    /// `name` is used in error messages.
+    pub fn from_obj_reader(reader: impl BufRead, name: &str) -> Result<Self> {
+        Self::parse_obj(reader, Path::new(name))
+    }
+
+    fn parse_stl(bytes: &[u8], path: &Path) -> Result<Self> {
+        let format = |reason: String| Error::Format { path: path.to_path_buf(), reason };
+        if bytes.is_empty() {
+            return Err(format("empty file".into()));
+        }
+        // Binary STL is recognised by its size (84 + 50 n bytes), not by its header: real
+        // binary files do start with "solid" (a known exporter bug).
+        if bytes.len() >= 84 {
+            let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+            if 84 + 50 * n == bytes.len() as u64 {
+                let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
+                    .map_err(|e| format(format!("binary STL: {e}")))?;
+                let vertices = mesh.vertices.iter().map(|v| Vec3::from(v.0)).collect();
+                let tris = mesh.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
+                return Self::checked(vertices, tris, Some(&path.display().to_string()));
+            }
+            if !looks_ascii(bytes) {
+                return Err(format(format!(
+                    "binary STL header announces {n} triangles ({} bytes) but the file has {} bytes \
+                     (truncated or corrupt)",
+                    84 + 50 * n,
+                    bytes.len()
+                )));
+            }
+        } else if !looks_ascii(bytes) {
+            return Err(format(format!(
+                "{} bytes: too short for a binary STL (84-byte header) and not ASCII STL",
+                bytes.len()
+            )));
+        }
+        let (vertices, tris) = crate::mesh_text::parse(bytes).map_err(|(line, msg)| {
+            format(format!("ASCII STL line {line}: {msg}"))
+        })?;
+        Self::checked(vertices, tris, Some(&path.display().to_string()))
+    }
+
+    fn parse_obj(mut reader: impl BufRead, path: &Path) -> Result<Self> {
+        let mut text = String::new();
+        reader
+            .read_to_string(&mut text)
+            .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+        let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
+            Err(tobj::LoadError::OpenFileFailed) // materials are not needed
+        })
+        .map_err(|e| {
+            let where_ = crate::mesh_text::locate_obj_error(&text)
+                .map(|(line, what)| format!("line {line}: {what}"))
+                .unwrap_or_else(|| e.to_string());
+            Error::Format { path: path.to_path_buf(), reason: format!("OBJ {where_}") }
+        })?;
+        let mut vertices = Vec::new();
+        let mut tris = Vec::new();
+        for m in &models {
+            let base = vertices.len() as u32;
+            vertices.extend(m.mesh.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+            tris.extend(m.mesh.indices.chunks_exact(3).map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        }
+        Self::checked(vertices, tris, Some(&path.display().to_string()))
+    }
+
+    /// A closed cylinder along +z: bottom centre `base`, `radius`, `height` (world units), its
+    /// round side approximated by `segments` facets (at least 3).
+    pub fn cylinder(base: Vec3, radius: f32, height: f32, segments: u32) -> Result<Self> {
+        if segments < 3 || !(radius > 0.0 && height > 0.0) {
+            return Err(Error::param("cylinder", "needs radius > 0, height > 0 and at least 3 segments"));
+        }
+        let n = segments;
+        let mut v = vec![base, base + Vec3::Z * height];
+        for i in 0..n {
+            let a = std::f32::consts::TAU * i as f32 / n as f32;
+            let p = base + Vec3::new(radius * a.cos(), radius * a.sin(), 0.0);
+            v.push(p);
+            v.push(p + Vec3::Z * height);
+        }
+        let mut t = Vec::with_capacity(4 * n as usize);
+        for i in 0..n {
+            let (b0, t0) = (2 + 2 * i, 3 + 2 * i);
+            let (b1, t1) = (2 + 2 * ((i + 1) % n), 3 + 2 * ((i + 1) % n));
+            t.extend([[0, b1, b0], [1, t0, t1], [b0, b1, t1], [b0, t1, t0]]);
+        }
+        Self::new(v, t)
+    }
+
+    /// Returns the mesh scaled about the origin by `s` (for example 25.4 for inches to mm).
+    pub fn scaled(&self, s: f32) -> Result<Self> {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::param("scale", format!("must be finite and > 0, got {s}")));
+        }
+        let vertices = self.vertices.iter().map(|v| *v * s).collect();
+        Self::checked(vertices, self.triangles.clone(), None)
+    }
+
+    /// Welded vertex positions, world units.
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// Triangles as vertex indices (counter-clockwise seen from outside for a well-formed mesh).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Axis-aligned bounding box `(min, max)` in world units.
+    pub fn bbox(&self) -> (Vec3, Vec3) {
+        self.vertices.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
+    }
+
+    /// Whether every edge is shared by exactly two triangles (a closed, manifold surface).
+    pub fn is_closed(&self) -> bool {
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.triangles.len() * 3 / 2);
+        for t in &self.triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        edges.values().all(|&c| c == 2)
+    }
+
+    /// Total surface area, world units squared.
+    pub fn surface_area(&self) -> f64 {
+        self.triangles.iter().map(|t| self.triangle_area(t)).sum()
+    }
+
+    fn triangle_area(&self, t: &[u32; 3]) -> f64 {
+        let [a, b, c] = t.map(|i| self.vertices[i as usize].as_dvec3());
+        0.5 * (b - a).cross(c - a).length()
+    }
+}
+
+fn looks_ascii(bytes: &[u8]) -> bool {
+    let head = &bytes[..bytes.len().min(512)];
+    head.trim_ascii_start().starts_with(b"solid") && head.iter().all(|b| b.is_ascii())
+}

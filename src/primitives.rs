@@ -1,0 +1,72 @@
+//! Analytic level sets (sphere, box), CSG, and the built-in demo part.
+
+use glam::DVec3;
+
+use crate::ffi::bridge;
+use crate::grid::check_voxel_size;
+use crate::{Error, LevelSetGrid, Result};
+
+fn check_half_width(w: f64) -> Result<()> {
+    if w.is_finite() && w >= 1.0 {
+        Ok(())
+    } else {
+        Err(Error::param("half_width", format!("must be at least 1 voxel, got {w}")))
+    }
+}
+
+impl LevelSetGrid {
+    /// A sphere of `radius` (world units) around `center` (OpenVDB `createLevelSetSphere`),
+    /// voxel size `h`, band `half_width` voxels.
+    pub fn sphere(center: DVec3, radius: f64, h: f64, half_width: f64) -> Result<Self> {
+        check_voxel_size(h)?;
+        check_half_width(half_width)?;
+        if !(radius.is_finite() && radius > h) || !center.is_finite() {
+            return Err(Error::param("radius", format!("needs a finite centre and radius > voxel size, got {radius}")));
+        }
+        Self::wrap(bridge::make_sphere(radius, &center.to_array(), h, half_width))
+    }
+
+    /// An axis-aligned box `[min, max]` (world units; OpenVDB `createLevelSetBox`).
+    pub fn cuboid(min: DVec3, max: DVec3, h: f64, half_width: f64) -> Result<Self> {
+        check_voxel_size(h)?;
+        check_half_width(half_width)?;
+        if !(min.is_finite() && max.is_finite()) || (max - min).min_element() <= h {
+            return Err(Error::param("box", format!("needs finite corners more than a voxel apart, got {min} .. {max}")));
+        }
+        Self::wrap(bridge::make_box(&min.to_array(), &max.to_array(), h, half_width))
+    }
+
+    /// Union (material of either), as a new grid. Both grids need the same voxel size.
+    pub fn union(&self, other: &Self) -> Result<Self> {
+        Self::wrap(bridge::csg(self.raw(), other.raw(), 0))
+    }
+
+    /// Difference (material of `self` not in `other`), as a new grid.
+    pub fn difference(&self, other: &Self) -> Result<Self> {
+        Self::wrap(bridge::csg(self.raw(), other.raw(), 1))
+    }
+
+    /// Intersection (material of both), as a new grid.
+    pub fn intersection(&self, other: &Self) -> Result<Self> {
+        Self::wrap(bridge::csg(self.raw(), other.raw(), 2))
+    }
+
+    /// The built-in demo part, generated (not shipped as a file): a 60 × 40 × 8 mm plate with
+    /// four through-holes of 8 mm diameter and a dome of radius 14 mm (centre 4 mm above the
+    /// bottom) rising 10 mm above the plate; voxel size `h` mm, half width 3. Bottom face at
+    /// z = 0, centred on the z axis. The holes are meshed cylinders, so building the part also
+    /// exercises the mesh route.
+    pub fn demo_part(h: f64) -> Result<Self> {
+        let w = f64::from(crate::grid::DEFAULT_HALF_WIDTH);
+        let mut part = Self::cuboid(DVec3::new(-30.0, -20.0, 0.0), DVec3::new(30.0, 20.0, 8.0), h, w)?;
+        let dome = Self::sphere(DVec3::new(0.0, 0.0, 4.0), 14.0, h, w)?;
+        let above = Self::cuboid(DVec3::new(-15.0, -15.0, 4.0), DVec3::new(15.0, 15.0, 19.0), h, w)?;
+        part = part.union(&dome.intersection(&above)?)?;
+        let settings = crate::BuildSettings::new(h);
+        for (x, y) in [(-20.0, -10.0), (20.0, -10.0), (-20.0, 10.0), (20.0, 10.0)] {
+            let mesh = crate::TriangleMesh::cylinder(glam::Vec3::new(x, y, -2.0), 4.0, 12.0, 96)?;
+            part = part.difference(&Self::from_mesh(&mesh, &settings)?)?;
+        }
+        Ok(part)
+    }
+}

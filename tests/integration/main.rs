@@ -1,0 +1,5 @@
+//! Integration tests: one binary, since each links libopenvdb.
+
+mod common;
+mod grid;
+mod models;
