@@ -21,7 +21,13 @@ fn sample() -> impl Strategy<Value = f32> {
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    (1usize..=24, 1usize..=24, -12i32..12, -12i32..12, any::<bool>())
+    (
+        1usize..=24,
+        1usize..=24,
+        -12i32..12,
+        -12i32..12,
+        any::<bool>(),
+    )
         .prop_flat_map(|(w, h, ox, oy, banded)| {
             (
                 prop::collection::vec(sample(), w * h),
@@ -29,7 +35,11 @@ fn case() -> impl Strategy<Value = Case> {
             )
                 .prop_map(move |(values, level)| {
                     let field = DenseField::new([ox, oy], w, h, values).unwrap();
-                    let field = if banded { field.with_band(-3.0, 3.0) } else { field };
+                    let field = if banded {
+                        field.with_band(-3.0, 3.0)
+                    } else {
+                        field
+                    };
                     Case { field, level }
                 })
         })
@@ -44,7 +54,10 @@ fn keep_all(level: f64) -> TraceOptions {
 
 fn extent(f: &DenseField) -> ([i32; 2], [i32; 2]) {
     let o = f.origin();
-    (o, [o[0] + f.width() as i32 - 1, o[1] + f.height() as i32 - 1])
+    (
+        o,
+        [o[0] + f.width() as i32 - 1, o[1] + f.height() as i32 - 1],
+    )
 }
 
 proptest! {
