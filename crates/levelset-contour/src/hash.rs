@@ -36,9 +36,12 @@ impl Hasher for FxHasher {
         self.add(n);
     }
 
+    /// The multiply only mixes upward, so the low bits (the bucket index) would depend on the
+    /// low input bits alone — for packed `(i, j)` keys, on `j` only. Rotating brings the
+    /// well-mixed high bits down (as rustc-hash 2 does).
     #[inline]
     fn finish(&self) -> u64 {
-        self.hash
+        self.hash.rotate_left(26)
     }
 }
 
@@ -50,4 +53,18 @@ pub(crate) type FxHashSet<K> = HashSet<K, FxBuild>;
 #[inline]
 pub(crate) fn pack(i: i32, j: i32) -> u64 {
     (u64::from(i as u32) << 32) | u64::from(j as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::hash::BuildHasher;
+
+    #[test]
+    fn bucket_bits_depend_on_both_coordinates() {
+        let h = FxBuild::default();
+        let low = |i, j| h.hash_one(pack(i, j)) & 0xff;
+        assert!((0..64).any(|i| low(i, 0) != low(0, 0)));
+        assert!((0..64).any(|j| low(0, j) != low(0, 0)));
+    }
 }

@@ -32,13 +32,44 @@ impl Tile {
 ///
 /// Candidate cells (see [`ScalarField::for_each_candidate_cell`]): every cell with at least
 /// one corner in a [`Tile::Dense`] tile, plus cells straddling two non-dense tiles (or a
-/// non-dense tile and the empty outside) of different values; tiles in sorted key order.
+/// non-dense tile and the empty outside) of different values; tiles row by row (`ty`, then
+/// `tx`). Enumeration costs 64 cells per dense tile plus a sequential sweep over the
+/// constant tiles (no lookups for those whose neighbours agree).
 #[derive(Debug, Clone, Default)]
 pub struct TiledField {
     tiles: FxHashMap<u64, Tile>,
-    keys: Vec<[i32; 2]>,
     band: Option<(f64, f64)>,
     outside: Option<f64>,
+}
+
+/// What the candidate sweep needs to know about a tile.
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Dense,
+    Constant(f32),
+}
+
+/// Monotone cursor over one row of tiles sorted by `tx`.
+struct RowCursor<'a> {
+    row: &'a [([i32; 2], Kind)],
+    pos: usize,
+}
+
+impl RowCursor<'_> {
+    /// Kinds of tiles `tx - 1 ..= tx + 1` in this row; calls must come with increasing `tx`.
+    fn window(&mut self, tx: i32) -> [Option<Kind>; 3] {
+        while self.pos < self.row.len() && self.row[self.pos].0[0] < tx - 1 {
+            self.pos += 1;
+        }
+        let mut out = [None; 3];
+        for &(k, kind) in self.row[self.pos..]
+            .iter()
+            .take_while(|(k, _)| k[0] <= tx + 1)
+        {
+            out[(k[0] - (tx - 1)) as usize] = Some(kind);
+        }
+        out
+    }
 }
 
 #[inline]
@@ -81,12 +112,7 @@ impl TiledField {
 
     /// Inserts (or replaces, returning the old one) the tile at tile coordinate `key`.
     pub fn insert(&mut self, key: [i32; 2], tile: Tile) -> Option<Tile> {
-        let old = self.tiles.insert(pack(key[0], key[1]), tile);
-        if old.is_none() {
-            let at = self.keys.binary_search(&key).unwrap_err();
-            self.keys.insert(at, key);
-        }
-        old
+        self.tiles.insert(pack(key[0], key[1]), tile)
     }
 
     /// The tile at tile coordinate `key`.
@@ -94,9 +120,32 @@ impl TiledField {
         self.tiles.get(&pack(key[0], key[1]))
     }
 
-    /// Tile coordinates in sorted order.
-    pub fn tile_keys(&self) -> &[[i32; 2]] {
-        &self.keys
+    /// Number of tiles.
+    pub fn tile_count(&self) -> usize {
+        self.tiles.len()
+    }
+
+    /// Tile coordinates in candidate order: by `ty`, then `tx`.
+    pub fn tile_keys(&self) -> Vec<[i32; 2]> {
+        self.sorted().into_iter().map(|(k, _)| k).collect()
+    }
+
+    /// Tiles with their kinds, sorted by `ty`, then `tx`.
+    fn sorted(&self) -> Vec<([i32; 2], Kind)> {
+        let mut v: Vec<([i32; 2], Kind)> = self
+            .tiles
+            .iter()
+            .map(|(&packed, tile)| {
+                let key = [(packed >> 32) as u32 as i32, packed as u32 as i32];
+                let kind = match tile {
+                    Tile::Dense(_) => Kind::Dense,
+                    Tile::Constant(c) => Kind::Constant(*c),
+                };
+                (key, kind)
+            })
+            .collect();
+        v.sort_unstable_by_key(|&(k, _)| (k[1], k[0]));
+        v
     }
 
     /// Sample at lattice point `(i, j)`, or `None` if no tile holds it.
@@ -152,8 +201,8 @@ impl TiledField {
             outside: Some(f64::from(mix(a.outside(), b.outside()))),
             ..TiledField::default()
         };
-        let mut keys = a.keys.clone();
-        keys.extend_from_slice(&b.keys);
+        let mut keys = a.tile_keys();
+        keys.extend(b.tile_keys());
         keys.sort_unstable();
         keys.dedup();
         let side = |f: &TiledField, key: [i32; 2]| {
@@ -177,15 +226,6 @@ impl TiledField {
             out.insert(key, tile);
         }
         out
-    }
-
-    /// Value of a non-dense tile position (constant tile or empty), `None` for a dense tile.
-    fn flat_value(&self, key: [i32; 2]) -> Option<f32> {
-        match self.tile(key) {
-            Some(Tile::Dense(_)) => None,
-            Some(Tile::Constant(c)) => Some(*c),
-            None => Some(self.outside() as f32),
-        }
     }
 
     fn is_dense(&self, key: [i32; 2]) -> bool {
@@ -222,17 +262,8 @@ impl TiledField {
         }
     }
 
-    /// Boundary cells of non-dense tile `[tx, ty]` whose corners differ and touch no dense tile.
+    /// Boundary cells of constant tile `[tx, ty]` whose corners differ and touch no dense tile.
     fn flat_border_cells(&self, tx: i32, ty: i32, out: &mut Vec<(i32, i32)>) {
-        let Some(own) = self.flat_value([tx, ty]) else {
-            return;
-        };
-        let differs = (-1..=1)
-            .flat_map(|dy| (-1..=1).map(move |dx| [tx + dx, ty + dy]))
-            .any(|k| self.flat_value(k).is_some_and(|v| v != own));
-        if !differs {
-            return;
-        }
         let (x0, y0) = (tx * TILE, ty * TILE);
         let border = (x0 - 1..x0 + TILE).flat_map(|i| {
             (y0 - 1..y0 + TILE)
@@ -271,11 +302,36 @@ impl ScalarField for TiledField {
     }
 
     fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
+        let tiles = self.sorted();
+        let empty = Kind::Constant(self.outside() as f32);
+        // Rows of equal ty, so neighbours are found by sweeping, not hashing.
+        let rows: Vec<&[([i32; 2], Kind)]> = tiles.chunk_by(|a, b| a.0[1] == b.0[1]).collect();
         let mut flat = Vec::new();
-        for &[tx, ty] in &self.keys {
-            match self.tile([tx, ty]) {
-                Some(Tile::Dense(_)) => self.dense_tile_cells(tx, ty, f),
-                _ => self.flat_border_cells(tx, ty, &mut flat),
+        for (r, row) in rows.iter().enumerate() {
+            let ty = row[0].0[1];
+            let adjacent = |d: i32, step: isize| {
+                let k = r.checked_add_signed(step)?;
+                rows.get(k).copied().filter(|w| w[0].0[1] == ty + d)
+            };
+            let mut cursors = [adjacent(-1, -1), Some(*row), adjacent(1, 1)]
+                .map(|w| w.map(|row| RowCursor { row, pos: 0 }));
+            for &([tx, _], kind) in row.iter() {
+                let windows = cursors
+                    .each_mut()
+                    .map(|c| c.as_mut().map_or([None; 3], |c| c.window(tx)));
+                match kind {
+                    Kind::Dense => self.dense_tile_cells(tx, ty, f),
+                    Kind::Constant(_) => {
+                        let differs = windows
+                            .iter()
+                            .flatten()
+                            .map(|n| n.unwrap_or(empty))
+                            .any(|n| n != Kind::Dense && n != kind);
+                        if differs {
+                            self.flat_border_cells(tx, ty, &mut flat);
+                        }
+                    }
+                }
             }
         }
         // Borders between flat regions are rare; sort so each cell comes once, in order.

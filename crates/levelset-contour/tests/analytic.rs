@@ -318,3 +318,25 @@ fn world_mapping_keeps_winding() {
     assert!(w.is_clockwise());
     assert!((w.signed_area() - c.rings[0].signed_area() * h * h).abs() < 1e-9);
 }
+
+#[test]
+fn constant_tiles_alone_are_traced_like_dense_samples() {
+    // Inside tiles with no dense tile anywhere: a 2×2 block, a diagonal neighbour touching it
+    // at one corner, an isolated tile across a gap, and a tile of another inside value.
+    let mut t = TiledField::new(Some((-2.0, 2.0)));
+    for key in [[0, 0], [1, 0], [0, 1], [1, 1], [2, 2], [5, 1]] {
+        t.insert(key, Tile::Constant(-1.0));
+    }
+    t.insert([2, 1], Tile::Constant(-0.5));
+    t.insert([3, 3], Tile::Constant(2.0)); // same as the outside: no border
+    let dense =
+        DenseField::from_fn([-8, -8], 72, 56, |i, j| t.value(i, j) as f32).with_band(-2.0, 2.0);
+    for level in [0.0, -0.75] {
+        let a = trace(&t, &TraceOptions::at_level(level)).unwrap();
+        let b = trace(&dense, &TraceOptions::at_level(level)).unwrap();
+        assert!(!a.rings.is_empty());
+        assert_eq!(canonical(&a.rings), canonical(&b.rings), "level {level}");
+        check_simple_disjoint(&a.rings).unwrap();
+        check_winding_parity(&a.rings).unwrap();
+    }
+}
