@@ -340,3 +340,48 @@ fn constant_tiles_alone_are_traced_like_dense_samples() {
         check_winding_parity(&a.rings).unwrap();
     }
 }
+
+/// Sample (0, 0) flips sign on every read: the walk must notice, not loop or panic.
+struct Flicker(std::cell::Cell<u32>);
+
+impl ScalarField for Flicker {
+    fn value(&self, i: i32, j: i32) -> f64 {
+        if (i, j) != (0, 0) {
+            return 1.0;
+        }
+        let n = self.0.get();
+        self.0.set(n + 1);
+        if n % 2 == 0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
+        for j in -1..=0 {
+            for i in -1..=0 {
+                f(i, j);
+            }
+        }
+    }
+}
+
+#[test]
+fn inconsistent_fields_are_reported() {
+    let r = trace(&Flicker(std::cell::Cell::new(0)), &TraceOptions::default());
+    assert!(
+        matches!(r, Err(ContourError::InconsistentField { .. })),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn fields_and_results_are_thread_safe() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<DenseField>();
+    send_sync::<TiledField>();
+    send_sync::<Contours>();
+    send_sync::<Polygon>();
+    send_sync::<ContourError>();
+}
