@@ -124,3 +124,56 @@ proptest! {
         }
     }
 }
+
+/// Union of random discs and annuli: long smooth rings with thin walls and gaps, where
+/// simplification drops many points and plain RDP would cross rings.
+fn shapes() -> impl Strategy<Value = DenseField> {
+    let shape = (
+        4.0f64..44.0,
+        4.0f64..44.0,
+        1.0f64..14.0,
+        0.6f64..4.0,
+        any::<bool>(),
+    );
+    prop::collection::vec(shape, 1..7).prop_map(|shapes| {
+        DenseField::from_fn([0, 0], 48, 48, |i, j| {
+            let (x, y) = (f64::from(i), f64::from(j));
+            let d = shapes
+                .iter()
+                .map(|&(cx, cy, r, w, ring)| {
+                    let q = ((x - cx).powi(2) + (y - cy).powi(2)).sqrt();
+                    if ring {
+                        (q - r - w).max(r - q)
+                    } else {
+                        q - r
+                    }
+                })
+                .fold(f64::INFINITY, f64::min);
+            d.clamp(-3.0, 3.0) as f32
+        })
+        .with_band(-3.0, 3.0)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn simplification_of_smooth_shapes(f in shapes(), tol in 0.5f64..2.0) {
+        let rings = trace(&f, &TraceOptions::default()).unwrap().rings;
+        check_simple_disjoint(&rings).map_err(TestCaseError::fail)?;
+        check_winding_parity(&rings).map_err(TestCaseError::fail)?;
+        let simple = simplify_rings(&rings, tol);
+        for (s, r) in simple.iter().zip(&rings) {
+            check_ring_basic(s).map_err(TestCaseError::fail)?;
+            prop_assert_eq!(s.is_clockwise(), r.is_clockwise());
+        }
+        check_simple_disjoint(&simple).map_err(TestCaseError::fail)?;
+        for k in 0..rings.len() {
+            prop_assert_eq!(depth(&simple, k), depth(&rings, k), "ring {} changed nesting", k);
+        }
+        let before: usize = rings.iter().map(Ring::len).sum();
+        let after: usize = simple.iter().map(Ring::len).sum();
+        prop_assert!(after < before || before == 0);
+    }
+}
