@@ -16,6 +16,8 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
+#include <unordered_map>
 #include <cstdio>
 #include <limits>
 #include <mutex>
@@ -329,54 +331,83 @@ size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
     return end;
 }
 
-void section_tiles(const Grid &g, uint8_t axis, int32_t k, rust::Vec<int32_t> &dense_keys,
-                   rust::Vec<float> &dense_values, rust::Vec<int32_t> &const_keys,
-                   rust::Vec<float> &const_values) {
-    require(axis < 3, "axis");
+void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
+                   rust::Vec<int32_t> &dense_keys, rust::Vec<float> &dense_values,
+                   rust::Vec<int32_t> &const_keys, rust::Vec<float> &const_values) {
+    require(axis < 3 && t >= 0.0 && t < 1.0, "section arguments");
     const FloatGrid &grid = G(g);
     check_transform(grid);
     const int a = axis, u = axis_u(a), v = axis_v(a);
-    std::unordered_set<int64_t> dense;
-    auto on_leaf = [&](const LeafT &leaf) {
-        const Coord o = leaf.origin();
-        const int32_t tu = o[u] >> 3, tv = o[v] >> 3;
-        dense.insert(tile_key(tu, tv));
-        dense_keys.push_back(tu);
-        dense_keys.push_back(tv);
-        Coord c;
-        c[a] = k - o[a];
-        for (int j = 0; j < 8; ++j) {
-            c[v] = j;
-            for (int i = 0; i < 8; ++i) {
-                c[u] = i;
-                dense_values.push_back(leaf.getValue(LeafT::coordToOffset(o + c)));
+    const int planes = t > 0.0 ? 2 : 1;
+    // Tiles cut by either plane, in first-seen (deterministic traversal) order, with the leaf
+    // each plane cuts there (null where that plane has none: a leaf-slab boundary).
+    std::unordered_map<int64_t, size_t> index;
+    std::vector<std::array<const LeafT *, 2>> leaves;
+    std::vector<std::pair<int32_t, int32_t>> keys;
+    for (int p = 0; p < planes; ++p) {
+        auto on_leaf = [&](const LeafT &leaf) {
+            const Coord o = leaf.origin();
+            const int32_t tu = o[u] >> 3, tv = o[v] >> 3;
+            auto [it, fresh] = index.emplace(tile_key(tu, tv), keys.size());
+            if (fresh) {
+                keys.emplace_back(tu, tv);
+                leaves.push_back({nullptr, nullptr});
+            }
+            leaves[it->second][p] = &leaf;
+        };
+        const int kp = k + p;
+        const auto &root = grid.tree().root();
+        for (auto it = root.cbeginChildOn(); it; ++it) {
+            const Coord o = it->origin();
+            if (kp >= o[a] && kp < o[a] + int(FloatTree::RootNodeType::ChildNodeType::DIM))
+                visit_plane_leaves(*it, a, kp, on_leaf);
+        }
+    }
+    auto acc = grid.getConstAccessor();
+    auto mix = [&](float lo, float hi) {
+        return planes == 1 ? lo : float((1.0 - t) * double(lo) + t * double(hi));
+    };
+    dense_keys.reserve(2 * keys.size());
+    dense_values.reserve(64 * keys.size());
+    float vals[2][64];
+    for (size_t n = 0; n < keys.size(); ++n) {
+        dense_keys.push_back(keys[n].first);
+        dense_keys.push_back(keys[n].second);
+        for (int p = 0; p < planes; ++p) {
+            Coord c;
+            c[a] = k + p;
+            for (int j = 0; j < 8; ++j) {
+                c[v] = keys[n].second * 8 + j;
+                for (int i = 0; i < 8; ++i) {
+                    c[u] = keys[n].first * 8 + i;
+                    const LeafT *leaf = leaves[n][p];
+                    vals[p][i + 8 * j] =
+                        leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c);
+                }
             }
         }
-    };
-    const auto &root = grid.tree().root();
-    for (auto it = root.cbeginChildOn(); it; ++it) {
-        const Coord o = it->origin();
-        if (k >= o[a] && k < o[a] + int(FloatTree::RootNodeType::ChildNodeType::DIM))
-            visit_plane_leaves(*it, a, k, on_leaf);
+        for (int q = 0; q < 64; ++q) dense_values.push_back(mix(vals[0][q], vals[planes - 1][q]));
     }
     // Regions next to the band tiles hold one constant each (an inactive tile or the background,
     // signed): read it once per neighbouring 8x8 block so cells across tile borders see the sign.
-    auto acc = grid.getConstAccessor();
     std::unordered_set<int64_t> done;
-    const size_t n = dense_keys.size() / 2;
-    for (size_t t = 0; t < n; ++t) {
+    for (size_t n = 0; n < keys.size(); ++n) {
         for (int du = -1; du <= 1; ++du) {
             for (int dv = -1; dv <= 1; ++dv) {
-                const int32_t tu = dense_keys[2 * t] + du, tv = dense_keys[2 * t + 1] + dv;
+                const int32_t tu = keys[n].first + du, tv = keys[n].second + dv;
                 const int64_t key = tile_key(tu, tv);
-                if (dense.count(key) || !done.insert(key).second) continue;
-                Coord c;
-                c[a] = k;
-                c[u] = tu * 8;
-                c[v] = tv * 8;
+                if (index.count(key) || !done.insert(key).second) continue;
+                float c2[2];
+                for (int p = 0; p < planes; ++p) {
+                    Coord c;
+                    c[a] = k + p;
+                    c[u] = tu * 8;
+                    c[v] = tv * 8;
+                    c2[p] = acc.getValue(c);
+                }
                 const_keys.push_back(tu);
                 const_keys.push_back(tv);
-                const_values.push_back(acc.getValue(c));
+                const_values.push_back(mix(c2[0], c2[planes - 1]));
             }
         }
     }

@@ -76,10 +76,11 @@ void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<do
 size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
                      rust::Vec<int32_t> &coords, rust::Vec<float> &values);
 
-// Cross-sections: the 8x8 tiles of one voxel plane (sparse), or the plane from a clipped slab
-void section_tiles(const Grid &g, uint8_t axis, int32_t k, rust::Vec<int32_t> &dense_keys,
-                   rust::Vec<float> &dense_values, rust::Vec<int32_t> &const_keys,
-                   rust::Vec<float> &const_values);
+// Cross-sections: the 8x8 tiles of voxel plane k, or (t > 0) of (1-t)*plane k + t*plane k+1
+// (sparse); or plane k from a clipped slab, copied densely (the paper's route)
+void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
+                   rust::Vec<int32_t> &dense_keys, rust::Vec<float> &dense_values,
+                   rust::Vec<int32_t> &const_keys, rust::Vec<float> &const_values);
 void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<int32_t> bbox_out,
                           rust::Vec<float> &values);
 

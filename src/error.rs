@@ -60,6 +60,9 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// The contour tracer rejected the request (for example a level outside the narrow band).
+    #[error(transparent)]
+    Contour(#[from] levelset_contour::ContourError),
     /// A file is not in the expected format (malformed STL/OBJ/VDB content).
     #[error("{}: {reason}", .path.display())]
     Format {

@@ -106,6 +106,7 @@ pub(crate) mod bridge {
             g: &Grid,
             axis: u8,
             k: i32,
+            t: f64,
             dense_keys: &mut Vec<i32>,
             dense_values: &mut Vec<f32>,
             const_keys: &mut Vec<i32>,

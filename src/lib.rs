@@ -26,9 +26,14 @@ mod grid;
 mod mesh;
 mod mesh_text;
 mod primitives;
+mod section;
+mod slice;
 pub mod reference;
 mod vdb;
 
 pub use error::{Error, Result};
 pub use grid::{BuildSettings, IndexBox, LevelSetGrid, DEFAULT_HALF_WIDTH, DEFAULT_MEMORY_LIMIT};
+pub use levelset_contour::{Polygon, Ring, DVec2};
 pub use mesh::TriangleMesh;
+pub use section::{Axis, Contour, CrossSection};
+pub use slice::{Layer, LayerPlan, SliceSettings};

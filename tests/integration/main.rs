@@ -3,3 +3,4 @@
 mod common;
 mod grid;
 mod models;
+mod section;

@@ -30,10 +30,16 @@ impl Tile {
 /// tile `(i.div_euclid(8), j.div_euclid(8))`). Points in no tile read as
 /// [`outside`](Self::outside).
 ///
+/// Regions in no tile are taken to hold no sign change against their neighbours: a level-set
+/// section lists only the tiles near the band and the constant tiles beside them, and the
+/// untouched regions further away (deep inside or far outside) continue the sign of the
+/// constant tiles they border. So a border with a region in no tile is never a candidate.
+/// [`TiledField::from_dense`] wraps its domain in a margin of outside tiles to keep the dense
+/// field's border padding.
+///
 /// Candidate cells (see [`ScalarField::for_each_candidate_cell`]): every cell with at least
-/// one corner in a [`Tile::Dense`] tile, plus cells straddling two non-dense tiles (or a
-/// non-dense tile and the empty outside) of different values; tiles row by row (`ty`, then
-/// `tx`). Enumeration costs 64 cells per dense tile plus a sequential sweep over the
+/// one corner in a [`Tile::Dense`] tile, plus cells straddling two present non-dense tiles
+/// of different values; tiles row by row (`ty`, then `tx`). Enumeration costs 64 cells per dense tile plus a sequential sweep over the
 /// constant tiles (no lookups for those whose neighbours agree).
 #[derive(Debug, Clone, Default)]
 pub struct TiledField {
@@ -173,8 +179,13 @@ impl TiledField {
             ox + dense.width() as i32 - 1,
             oy + dense.height() as i32 - 1,
         );
-        for ty in lo[1]..=hi[1] {
-            for tx in lo[0]..=hi[0] {
+        let outside = Tile::Constant(dense.outside() as f32);
+        for ty in lo[1] - 1..=hi[1] + 1 {
+            for tx in lo[0] - 1..=hi[0] + 1 {
+                if ty < lo[1] || ty > hi[1] || tx < lo[0] || tx > hi[0] {
+                    out.insert([tx, ty], outside.clone());
+                    continue;
+                }
                 let mut v = Box::new([0f32; 64]);
                 for (n, s) in v.iter_mut().enumerate() {
                     let i = tx * TILE + n as i32 % TILE;
@@ -183,47 +194,6 @@ impl TiledField {
                 }
                 out.insert([tx, ty], compact(v));
             }
-        }
-        out
-    }
-
-    /// Per-tile linear interpolation `(1 - t) a + t b` (sections between two voxel planes).
-    /// A tile missing on one side reads as that side's outside value; constant ⊕ constant
-    /// stays constant. The band is the intersection of both bands.
-    pub fn lerp(a: &TiledField, b: &TiledField, t: f64) -> TiledField {
-        let mix = |x: f64, y: f64| ((1.0 - t) * x + t * y) as f32;
-        let band = match (a.band, b.band) {
-            (Some(p), Some(q)) => Some((p.0.max(q.0), p.1.min(q.1))),
-            (p, q) => p.or(q),
-        };
-        let mut out = TiledField {
-            band,
-            outside: Some(f64::from(mix(a.outside(), b.outside()))),
-            ..TiledField::default()
-        };
-        let mut keys = a.tile_keys();
-        keys.extend(b.tile_keys());
-        keys.sort_unstable();
-        keys.dedup();
-        let side = |f: &TiledField, key: [i32; 2]| {
-            f.tile(key)
-                .cloned()
-                .unwrap_or(Tile::Constant(f.outside() as f32))
-        };
-        for key in keys {
-            let tile = match (side(a, key), side(b, key)) {
-                (Tile::Constant(x), Tile::Constant(y)) => {
-                    Tile::Constant(mix(f64::from(x), f64::from(y)))
-                }
-                (x, y) => {
-                    let mut v = Box::new([0f32; 64]);
-                    for (n, s) in v.iter_mut().enumerate() {
-                        *s = mix(f64::from(x.at(n)), f64::from(y.at(n)));
-                    }
-                    Tile::Dense(v)
-                }
-            };
-            out.insert(key, tile);
         }
         out
     }
@@ -303,7 +273,6 @@ impl ScalarField for TiledField {
 
     fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
         let tiles = self.sorted();
-        let empty = Kind::Constant(self.outside() as f32);
         // Rows of equal ty, so neighbours are found by sweeping, not hashing.
         let rows: Vec<&[([i32; 2], Kind)]> = tiles.chunk_by(|a, b| a.0[1] == b.0[1]).collect();
         let mut flat = Vec::new();
@@ -325,8 +294,8 @@ impl ScalarField for TiledField {
                         let differs = windows
                             .iter()
                             .flatten()
-                            .map(|n| n.unwrap_or(empty))
-                            .any(|n| n != Kind::Dense && n != kind);
+                            .flatten()
+                            .any(|&n| n != Kind::Dense && n != kind);
                         if differs {
                             self.flat_border_cells(tx, ty, &mut flat);
                         }
@@ -402,6 +371,8 @@ mod tests {
             f.insert(key, dense_tile(-30.0));
         }
         f.insert([0, 1], Tile::Constant(-3.0));
+        f.insert([-1, 1], Tile::Constant(3.0)); // a border between two constants
+        f.insert([0, 5], Tile::Constant(-3.0)); // beside nothing: no border with absent tiles
         let mut got = Vec::new();
         f.for_each_candidate_cell(&mut |i, j| got.push((i, j)));
         let unique: BTreeSet<_> = got.iter().copied().collect();
@@ -419,10 +390,11 @@ mod tests {
             }
         }
         assert!(want.is_subset(&unique));
-        // The extra cells are the constant tile's border with the empty outside.
+        // The extra cells are the border between the two constant tiles, none near [0, 5].
         for c in unique.difference(&want) {
             let v = f.cell_corners(c.0, c.1);
             assert!(v.iter().any(|&x| x != v[0]));
+            assert!(c.1 < 30, "cell {c:?} borders the lone tile [0, 5]");
         }
         assert!(unique.len() > want.len());
     }
@@ -442,19 +414,5 @@ mod tests {
             .tile_keys()
             .iter()
             .any(|&k| matches!(t.tile(k), Some(Tile::Constant(_)))));
-    }
-
-    #[test]
-    fn lerp_mixes_tiles() {
-        let mut a = TiledField::new(Some((-3.0, 3.0)));
-        let mut b = TiledField::new(Some((-2.0, 3.0)));
-        a.insert([0, 0], Tile::Constant(-1.0));
-        b.insert([0, 0], Tile::Constant(1.0));
-        b.insert([1, 0], dense_tile(0.0));
-        let m = TiledField::lerp(&a, &b, 0.25);
-        assert_eq!(m.tile([0, 0]), Some(&Tile::Constant(-0.5)));
-        assert_eq!(m.band(), Some((-2.0, 3.0)));
-        // Missing in a: a's outside (3) mixed with b's samples.
-        assert_eq!(m.get(9, 0), Some((0.75 * 3.0 + 0.25 * 1.0) as f32));
     }
 }

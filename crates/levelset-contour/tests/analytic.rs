@@ -299,17 +299,6 @@ fn tiled_narrow_band_disc() {
 }
 
 #[test]
-fn lerp_between_planes() {
-    let a = narrow_band_disc(20.0, 30.0, 3.0);
-    let b = narrow_band_disc(22.0, 30.0, 3.0);
-    let m = TiledField::lerp(&a, &b, 0.5);
-    let c = trace(&m, &TraceOptions::default()).unwrap();
-    assert_eq!(c.rings.len(), 1);
-    let area = -c.rings[0].signed_area();
-    assert!((area - PI * 441.0).abs() < 2e-3 * PI * 441.0, "area {area}");
-}
-
-#[test]
 fn world_mapping_keeps_winding() {
     let c = trace(&disc(), &TraceOptions::default()).unwrap();
     let h = 0.2;
@@ -329,6 +318,14 @@ fn constant_tiles_alone_are_traced_like_dense_samples() {
     }
     t.insert([2, 1], Tile::Constant(-0.5));
     t.insert([3, 3], Tile::Constant(2.0)); // same as the outside: no border
+    // Borders with absent tiles are no candidates, so surround the tiles with outside ones.
+    for ty in -1..=4 {
+        for tx in -1..=6 {
+            if t.tile([tx, ty]).is_none() {
+                t.insert([tx, ty], Tile::Constant(2.0));
+            }
+        }
+    }
     let dense =
         DenseField::from_fn([-8, -8], 72, 56, |i, j| t.value(i, j) as f32).with_band(-2.0, 2.0);
     for level in [0.0, -0.75] {

@@ -1,0 +1,209 @@
+//! [`CrossSection`]: a planar cut of a [`LevelSetGrid`] along x, y or z, and its contours.
+
+use levelset_contour::{
+    assemble_polygons, trace, DenseField, Ring, ScalarField, Tile, TiledField, TraceOptions, DVec2,
+};
+
+use crate::ffi::bridge;
+use crate::{Error, LevelSetGrid, Polygon, Result};
+
+/// A closed contour: a ring of points in a section's (u, v) frame, world units, material on
+/// its right (outer boundaries clockwise, holes counter-clockwise), first point not repeated.
+pub type Contour = Ring;
+
+/// A section axis. Each has a right-handed (u, v) frame: z → (x, y), x → (y, z), y → (z, x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Axis {
+    /// Sections normal to x; (u, v) = (y, z).
+    X,
+    /// Sections normal to y; (u, v) = (z, x).
+    Y,
+    /// Sections normal to z (print layers); (u, v) = (x, y).
+    Z,
+}
+
+impl Axis {
+    /// 0, 1, 2 for x, y, z.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+
+    /// The world axes (u, v) of the section frame, as indices 0..3.
+    pub fn frame(self) -> (usize, usize) {
+        let a = self.index();
+        ((a + 1) % 3, (a + 2) % 3)
+    }
+
+    /// `"x"`, `"y"` or `"z"`.
+    pub fn name(self) -> &'static str {
+        ["x", "y", "z"][self.index()]
+    }
+
+    /// World point of section-frame point (u, v) on the plane at `position` along this axis.
+    pub fn to_world(self, position: f64, uv: DVec2) -> glam::DVec3 {
+        let (u, v) = self.frame();
+        let mut p = [0.0; 3];
+        p[self.index()] = position;
+        p[u] = uv.x;
+        p[v] = uv.y;
+        glam::DVec3::from_array(p)
+    }
+}
+
+impl std::str::FromStr for Axis {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "x" => Ok(Axis::X),
+            "y" => Ok(Axis::Y),
+            "z" => Ok(Axis::Z),
+            _ => Err(Error::param("axis", format!("expected x, y or z, got `{s}`"))),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Field {
+    Tiled(TiledField),
+    Dense(DenseField),
+}
+
+/// The signed distance on one plane of a grid, in the plane's (u, v) frame.
+///
+/// [`CrossSection::new`] is sparse: it reads only the leaf nodes the plane cuts (8×8 tiles)
+/// and the constant sign of the regions beside them, in one FFI call per voxel plane, so its
+/// cost grows with the band area in the plane (∝ contour length), not with the plane's area.
+/// [`CrossSection::dense_via_clip`] is the paper's route (clip a one-voxel slab, copy it
+/// densely), kept as a reference.
+///
+/// ```
+/// use levelset_grid::{Axis, CrossSection, LevelSetGrid};
+/// use glam::DVec3;
+/// let g = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.2, 3.0)?;
+/// let s = CrossSection::new(&g, Axis::Z, 3.0)?;
+/// let rings = s.contours(0.0)?;
+/// assert_eq!(rings.len(), 1);
+/// assert!(rings[0].is_clockwise());
+/// let area = -rings[0].signed_area(); // outer rings are clockwise
+/// assert!((area - std::f64::consts::PI * 16.0).abs() < 0.01 * area); // r = 4
+/// # Ok::<(), levelset_grid::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct CrossSection {
+    axis: Axis,
+    position: f64,
+    voxel_size: f64,
+    field: Field,
+}
+
+impl CrossSection {
+    /// The sparse section of `grid` at world `position` along `axis`. On a voxel plane
+    /// (position = k·h) it reads that plane; between planes it interpolates linearly between
+    /// the two neighbours. A plane that misses the part gives an empty section.
+    pub fn new(grid: &LevelSetGrid, axis: Axis, position: f64) -> Result<Self> {
+        let h = grid.voxel_size();
+        if !position.is_finite() {
+            return Err(Error::param("position", format!("must be finite, got {position}")));
+        }
+        let x = position / h;
+        // Positions within a billionth of a voxel of a plane read that plane exactly.
+        const SNAP: f64 = 1e-9;
+        let (k, t) = if (x - x.round()).abs() < SNAP { (x.round(), 0.0) } else { (x.floor(), x - x.floor()) };
+        if k.abs() > f64::from(i32::MAX - 1) {
+            return Err(Error::param("position", format!("{position} is outside the index range")));
+        }
+        let field = plane_tiles(grid, axis, k as i32, t)?;
+        Ok(Self { axis, position, voxel_size: h, field: Field::Tiled(field) })
+    }
+
+    /// The paper's route for voxel plane `k`: `tools::clip` of a one-voxel slab (corners at
+    /// k·h + h/2, which clip floors to k) and a dense copy of its active bounding box.
+    pub fn dense_via_clip(grid: &LevelSetGrid, axis: Axis, k: i32) -> Result<Self> {
+        let mut bbox = [0i32; 4];
+        let mut values = Vec::new();
+        bridge::dense_plane_via_clip(grid.raw(), axis.index() as u8, k, &mut bbox, &mut values)
+            .map_err(Error::from_cxx)?;
+        let bg = f64::from(grid.background());
+        let (w, hgt) = if values.is_empty() {
+            (0, 0)
+        } else {
+            ((bbox[2] - bbox[0] + 1) as usize, (bbox[3] - bbox[1] + 1) as usize)
+        };
+        let field = DenseField::new([bbox[0], bbox[1]], w, hgt, values)?.with_band(-bg, bg).with_outside(bg);
+        Ok(Self { axis, position: f64::from(k) * grid.voxel_size(), voxel_size: grid.voxel_size(), field: Field::Dense(field) })
+    }
+
+    /// The section axis.
+    pub fn axis(&self) -> Axis {
+        self.axis
+    }
+
+    /// World position of the plane along the axis.
+    pub fn position(&self) -> f64 {
+        self.position
+    }
+
+    /// Voxel size h of the grid, world units.
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel_size
+    }
+
+    /// Number of 8×8 tiles held (sparse) or of samples / 64 (dense): the section's footprint.
+    pub fn tile_count(&self) -> usize {
+        match &self.field {
+            Field::Tiled(f) => f.tile_keys().len(),
+            Field::Dense(f) => (f.width() * f.height()).div_ceil(64),
+        }
+    }
+
+    /// Traces the contours at iso `level` (world units; 0 is the surface, −w the offset w
+    /// inside it), in the (u, v) frame in world units. Exact zeros count as outside. A level
+    /// outside the narrow band (|level| ≥ background) is an error, not an empty result.
+    pub fn contours(&self, level: f64) -> Result<Vec<Contour>> {
+        Ok(self.trace(level)?.0)
+    }
+
+    /// Like [`contours`](Self::contours), also returning how many zero-area specks (rings
+    /// below the tracer's area tolerance) were dropped.
+    pub fn trace(&self, level: f64) -> Result<(Vec<Contour>, usize)> {
+        let opts = TraceOptions::at_level(level);
+        let c = match &self.field {
+            Field::Tiled(f) => trace_field(f, &opts)?,
+            Field::Dense(f) => trace_field(f, &opts)?,
+        };
+        let h = self.voxel_size;
+        Ok((c.rings.iter().map(|r| r.map(|p| p * h)).collect(), c.dropped_specks))
+    }
+
+    /// The contours at `level` assembled into polygons with holes (outer clockwise, holes
+    /// counter-clockwise), world units.
+    pub fn polygons(&self, level: f64) -> Result<Vec<Polygon>> {
+        Ok(assemble_polygons(self.contours(level)?))
+    }
+}
+
+fn trace_field(f: &impl ScalarField, opts: &TraceOptions) -> Result<levelset_contour::Contours> {
+    Ok(trace(f, opts)?)
+}
+
+/// Reads voxel plane `k` (or, for t > 0, the mix (1−t)·plane k + t·plane k+1) as tiles: the
+/// leaves the plane cuts, and constants for the regions next to them. One FFI crossing.
+fn plane_tiles(grid: &LevelSetGrid, axis: Axis, k: i32, t: f64) -> Result<TiledField> {
+    let (mut dk, mut dv, mut ck, mut cv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    bridge::section_tiles(grid.raw(), axis.index() as u8, k, t, &mut dk, &mut dv, &mut ck, &mut cv)
+        .map_err(Error::from_cxx)?;
+    let bg = f64::from(grid.background());
+    let mut field = TiledField::new(Some((-bg, bg))).with_outside(bg);
+    for (key, values) in dk.chunks_exact(2).zip(dv.chunks_exact(64)) {
+        let tile: Box<[f32; 64]> = Box::new(values.try_into().expect("chunks of 64"));
+        field.insert([key[0], key[1]], Tile::Dense(tile));
+    }
+    for (key, &v) in ck.chunks_exact(2).zip(&cv) {
+        field.insert([key[0], key[1]], Tile::Constant(v));
+    }
+    Ok(field)
+}

@@ -1,0 +1,163 @@
+//! Whole-part slicing: layer positions and every layer's contours, in parallel.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
+use crate::{Axis, Contour, CrossSection, Error, LevelSetGrid, Polygon, Result};
+
+/// One sliced layer: its plane and its contours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// World position of the plane along the slicing axis.
+    pub position: f64,
+    /// Closed contours in the section's (u, v) frame, world units, material on the right
+    /// (outer boundaries clockwise, holes counter-clockwise).
+    pub contours: Vec<Contour>,
+    /// Zero-area specks the tracer dropped on this layer.
+    pub dropped_specks: usize,
+}
+
+impl Layer {
+    /// The layer's contours assembled into polygons with holes.
+    pub fn polygons(&self) -> Vec<Polygon> {
+        levelset_contour::assemble_polygons(self.contours.clone())
+    }
+}
+
+/// Where to put the layers.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LayerPlan {
+    /// These world positions, as given.
+    Positions(Vec<f64>),
+    /// Layers of this height (world units) at mid-heights from the part's bottom:
+    /// z0 + t/2 + i·t, for every such position inside the part (and inside `from..=to`).
+    /// Mid-heights avoid planes exactly on CAD faces, which every slicer finds ill-defined.
+    LayerHeight(f64),
+    /// The voxel planes k·h with k a multiple of n, inside the part (and `from..=to`).
+    EveryNthPlane(u32),
+}
+
+/// Slicing request: axis, plan, optional range and iso level.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SliceSettings {
+    /// The slicing axis (z for print layers).
+    pub axis: Axis,
+    /// Where the layers go.
+    pub plan: LayerPlan,
+    /// Lowest position to slice (world units), default the part's bottom.
+    pub from: Option<f64>,
+    /// Highest position to slice (world units), default the part's top.
+    pub to: Option<f64>,
+    /// Iso level traced (world units): 0 is the surface; −w the contour w inside it.
+    pub level: f64,
+    /// The part's extent along the axis, when known exactly (for example from the mesh);
+    /// otherwise it is estimated from the grid ([`LevelSetGrid::surface_extent`]).
+    pub extent: Option<(f64, f64)>,
+}
+
+impl SliceSettings {
+    /// Slices along `axis` with `plan` over the whole part at level 0.
+    pub fn new(axis: Axis, plan: LayerPlan) -> Self {
+        Self { axis, plan, from: None, to: None, level: 0.0, extent: None }
+    }
+}
+
+impl LevelSetGrid {
+    /// The part's extent along `axis` (world units): the lowest and highest surface position,
+    /// estimated from the voxels inside material as x_k + φ_k and x_k − φ_k (exact for faces
+    /// normal to the axis). `None` when no voxel is inside.
+    pub fn surface_extent(&self, axis: Axis) -> Result<Option<(f64, f64)>> {
+        let h = self.voxel_size();
+        let a = axis.index();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        self.for_each_active_batch(256, |coords, values| {
+            for (c, &v) in coords.iter().zip(values) {
+                if v < 0.0 {
+                    let x = f64::from(c[a]) * h;
+                    lo = lo.min(x + f64::from(v));
+                    hi = hi.max(x - f64::from(v));
+                }
+            }
+        })?;
+        Ok((lo <= hi).then_some((lo, hi)))
+    }
+
+    /// The positions a [`SliceSettings`] asks for, in increasing order.
+    pub fn layer_positions(&self, s: &SliceSettings) -> Result<Vec<f64>> {
+        if let LayerPlan::Positions(p) = &s.plan {
+            if let Some(bad) = p.iter().find(|x| !x.is_finite()) {
+                return Err(Error::param("positions", format!("must be finite, got {bad}")));
+            }
+            return Ok(p.clone());
+        }
+        let extent = match s.extent {
+            Some(e) => Some(e),
+            None => self.surface_extent(s.axis)?,
+        };
+        let Some((z0, z1)) = extent else { return Ok(Vec::new()) };
+        let from = s.from.unwrap_or(z0).max(z0);
+        let to = s.to.unwrap_or(z1).min(z1);
+        let h = self.voxel_size();
+        let out = match s.plan {
+            LayerPlan::LayerHeight(t) => {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(Error::param("layer height", format!("must be finite and > 0, got {t}")));
+                }
+                let count = ((z1 - z0) / t).floor() as i64 + 1;
+                (0..count).map(|i| z0 + t / 2.0 + i as f64 * t).filter(|&z| z >= from && z <= to && z < z1).collect()
+            }
+            LayerPlan::EveryNthPlane(n) => {
+                if n == 0 {
+                    return Err(Error::param("every", "must be at least 1"));
+                }
+                let n = i64::from(n);
+                let first = ((from / h).ceil() as i64).div_euclid(n) * n;
+                let first = if (first as f64) * h < from { first + n } else { first };
+                (0..).map(|i| (first + i * n) as f64 * h).take_while(|&z| z <= to).collect()
+            }
+            LayerPlan::Positions(_) => unreachable!("handled above"),
+        };
+        Ok(out)
+    }
+
+    /// Slices the part: every layer's contours at `s.level`, traced in parallel (rayon), in
+    /// layer order and deterministic. `progress(done, total)` is called as layers finish
+    /// (from worker threads).
+    ///
+    /// ```
+    /// use levelset_grid::{Axis, LayerPlan, LevelSetGrid, SliceSettings};
+    /// use glam::DVec3;
+    /// let g = LevelSetGrid::sphere(DVec3::ZERO, 3.0, 0.2, 3.0)?;
+    /// let layers = g.slice(&SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(0.5)), None)?;
+    /// assert_eq!(layers.len(), 12); // 6 mm tall, 0.5 mm layers
+    /// assert!(layers.iter().all(|l| l.contours.len() == 1));
+    /// # Ok::<(), levelset_grid::Error>(())
+    /// ```
+    pub fn slice(&self, s: &SliceSettings, progress: Option<&(dyn Fn(usize, usize) + Sync)>) -> Result<Vec<Layer>> {
+        let positions = self.layer_positions(s)?;
+        self.slice_at(s.axis, &positions, s.level, progress)
+    }
+
+    /// Slices at the given world positions along `axis` (see [`LevelSetGrid::slice`]).
+    pub fn slice_at(
+        &self,
+        axis: Axis,
+        positions: &[f64],
+        level: f64,
+        progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    ) -> Result<Vec<Layer>> {
+        let done = AtomicUsize::new(0);
+        let total = positions.len();
+        positions
+            .par_iter()
+            .map(|&position| {
+                let (contours, dropped_specks) = CrossSection::new(self, axis, position)?.trace(level)?;
+                if let Some(p) = progress {
+                    p(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                }
+                Ok(Layer { position, contours, dropped_specks })
+            })
+            .collect()
+    }
+}
