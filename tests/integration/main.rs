@@ -4,3 +4,5 @@ mod common;
 mod grid;
 mod models;
 mod section;
+mod slicing;
+mod validity;
