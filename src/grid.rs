@@ -90,9 +90,15 @@ impl BuildSettings {
 
     fn validate(&self) -> Result<()> {
         check_voxel_size(self.voxel_size)?;
-        for (name, w) in [("exterior_width", self.exterior_width), ("interior_width", self.interior_width)] {
+        for (name, w) in [
+            ("exterior_width", self.exterior_width),
+            ("interior_width", self.interior_width),
+        ] {
             if !(w.is_finite() && w >= 1.0) {
-                return Err(Error::param(name, format!("half width must be at least 1 voxel, got {w}")));
+                return Err(Error::param(
+                    name,
+                    format!("half width must be at least 1 voxel, got {w}"),
+                ));
             }
         }
         Ok(())
@@ -107,7 +113,10 @@ impl BuildSettings {
         let voxels = mesh.surface_area() / (h * h) * band;
         let leaves = mesh.surface_area() / (64.0 * h * h) * (1.0 + band / 8.0) * 2.0;
         let bytes = leaves * 2200.0 * 3.0;
-        (voxels.min(u64::MAX as f64) as u64, bytes.min(u64::MAX as f64) as u64)
+        (
+            voxels.min(u64::MAX as f64) as u64,
+            bytes.min(u64::MAX as f64) as u64,
+        )
     }
 }
 
@@ -115,7 +124,10 @@ pub(crate) fn check_voxel_size(h: f64) -> Result<()> {
     if h.is_finite() && h > 0.0 {
         Ok(())
     } else {
-        Err(Error::param("voxel_size", format!("must be finite and > 0, got {h}")))
+        Err(Error::param(
+            "voxel_size",
+            format!("must be finite and > 0, got {h}"),
+        ))
     }
 }
 
@@ -157,17 +169,24 @@ impl std::fmt::Debug for LevelSetGrid {
 }
 
 impl LevelSetGrid {
-    pub(crate) fn wrap(r: std::result::Result<UniquePtr<bridge::Grid>, cxx::Exception>) -> Result<Self> {
+    pub(crate) fn wrap(
+        r: std::result::Result<UniquePtr<bridge::Grid>, cxx::Exception>,
+    ) -> Result<Self> {
         let inner = r.map_err(Error::from_cxx)?;
         if inner.is_null() {
-            return Err(Error::OpenVdb { kind: "Exception".into(), message: "no grid returned".into() });
+            return Err(Error::OpenVdb {
+                kind: "Exception".into(),
+                message: "no grid returned".into(),
+            });
         }
         Ok(Self { inner })
     }
 
     pub(crate) fn raw(&self) -> &bridge::Grid {
         // `inner` is never null: `wrap` checks.
-        self.inner.as_ref().expect("grid pointer checked at construction")
+        self.inner
+            .as_ref()
+            .expect("grid pointer checked at construction")
     }
 
     /// Builds the level set of a closed mesh with OpenVDB's meshToVolume (the routine behind
@@ -185,12 +204,20 @@ impl LevelSetGrid {
         if extent > f64::from(1u32 << 30) {
             return Err(Error::param(
                 "voxel_size",
-                format!("{} is too small for a part of extent {}: index range overflows", settings.voxel_size, (hi - lo).max_element()),
+                format!(
+                    "{} is too small for a part of extent {}: index range overflows",
+                    settings.voxel_size,
+                    (hi - lo).max_element()
+                ),
             ));
         }
         let (voxels, bytes) = settings.estimate(mesh);
         if bytes > settings.memory_limit {
-            return Err(Error::TooLarge { estimated_voxels: voxels, estimated_bytes: bytes, limit_bytes: settings.memory_limit });
+            return Err(Error::TooLarge {
+                estimated_voxels: voxels,
+                estimated_bytes: bytes,
+                limit_bytes: settings.memory_limit,
+            });
         }
         let points: &[f32] = bytemuck::cast_slice(mesh.vertices());
         let tris: &[u32] = bytemuck::cast_slice(mesh.triangles());
@@ -217,7 +244,9 @@ impl LevelSetGrid {
         if self.active_voxel_count() == 0 {
             return invalid("OpenVDB produced an empty grid: the mesh is degenerate or smaller than a voxel; use a smaller voxel size".into());
         }
-        if bridge::min_active_value(self.raw()) >= 0.0 {
+        // A leaked fill leaves an unsigned field whose only negative values are rounding noise
+        // on the surface (about -1e-7), so "inside" needs a margin, not just a sign.
+        if f64::from(bridge::min_active_value(self.raw())) >= -0.01 * self.voxel_size() {
             return invalid(
                 "OpenVDB produced a grid with no interior (no voxel inside material): the mesh is open \
                  (holes wider than ~2.5 voxels let the inside/outside fill leak) or inside-out; close \
@@ -268,7 +297,10 @@ impl LevelSetGrid {
     pub fn index_bbox(&self) -> Option<IndexBox> {
         let mut b = [0i32; 6];
         match bridge::index_bbox(self.raw(), &mut b) {
-            Ok(true) => Some(IndexBox { min: IVec3::new(b[0], b[1], b[2]), max: IVec3::new(b[3], b[4], b[5]) }),
+            Ok(true) => Some(IndexBox {
+                min: IVec3::new(b[0], b[1], b[2]),
+                max: IVec3::new(b[3], b[4], b[5]),
+            }),
             _ => None,
         }
     }
@@ -276,7 +308,8 @@ impl LevelSetGrid {
     /// Bounding box of the active voxel centres in world units `(min, max)`.
     pub fn world_bbox(&self) -> Option<(DVec3, DVec3)> {
         let h = self.voxel_size();
-        self.index_bbox().map(|b| (b.min.as_dvec3() * h, b.max.as_dvec3() * h))
+        self.index_bbox()
+            .map(|b| (b.min.as_dvec3() * h, b.max.as_dvec3() * h))
     }
 
     /// The grid's name (stored in .vdb files).
@@ -310,8 +343,12 @@ impl LevelSetGrid {
     /// |∇φ| ≈ 1; well below 1 means the band is too thin there.
     pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
         let mut out = vec![0f64; points.len() * 3];
-        bridge::gradient_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;
-        Ok(out.chunks_exact(3).map(|g| DVec3::new(g[0], g[1], g[2])).collect())
+        bridge::gradient_world(self.raw(), dvec3_flat(points), &mut out)
+            .map_err(Error::from_cxx)?;
+        Ok(out
+            .chunks_exact(3)
+            .map(|g| DVec3::new(g[0], g[1], g[2]))
+            .collect())
     }
 
     /// Whether each world point is inside material (trilinear distance < 0).
@@ -333,8 +370,12 @@ impl LevelSetGrid {
         while next < total {
             coords.clear();
             values.clear();
-            next = bridge::active_voxels(self.raw(), next, per, &mut coords, &mut values).map_err(Error::from_cxx)?;
-            let ijk: Vec<IVec3> = coords.chunks_exact(3).map(|c| IVec3::new(c[0], c[1], c[2])).collect();
+            next = bridge::active_voxels(self.raw(), next, per, &mut coords, &mut values)
+                .map_err(Error::from_cxx)?;
+            let ijk: Vec<IVec3> = coords
+                .chunks_exact(3)
+                .map(|c| IVec3::new(c[0], c[1], c[2]))
+                .collect();
             f(&ijk, &values);
         }
         Ok(())
@@ -345,7 +386,10 @@ impl LevelSetGrid {
     /// z = 0.19 with h = 0.2 selects index 0, so pass k·h + h/2 to select index plane k.
     pub fn clip(&self, min: DVec3, max: DVec3) -> Result<Self> {
         if !(min.is_finite() && max.is_finite()) || min.cmpgt(max).any() {
-            return Err(Error::param("clip box", format!("needs finite min <= max, got {min} .. {max}")));
+            return Err(Error::param(
+                "clip box",
+                format!("needs finite min <= max, got {min} .. {max}"),
+            ));
         }
         Self::wrap(bridge::clip(self.raw(), &min.to_array(), &max.to_array()))
     }
@@ -360,7 +404,8 @@ impl LevelSetGrid {
 impl Clone for LevelSetGrid {
     /// Deep copy. Panics only if memory runs out; use [`LevelSetGrid::try_clone`] to handle that.
     fn clone(&self) -> Self {
-        self.try_clone().expect("out of memory copying a LevelSetGrid")
+        self.try_clone()
+            .expect("out of memory copying a LevelSetGrid")
     }
 }
 

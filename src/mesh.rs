@@ -37,23 +37,38 @@ impl TriangleMesh {
         Self::checked(vertices, triangles, None)
     }
 
-    fn checked(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>, source: Option<&str>) -> Result<Self> {
-        let invalid = |reason: String| Error::InvalidMesh { file: source.map(str::to_string), reason };
+    fn checked(
+        vertices: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        source: Option<&str>,
+    ) -> Result<Self> {
+        let invalid = |reason: String| Error::InvalidMesh {
+            file: source.map(str::to_string),
+            reason,
+        };
         if triangles.is_empty() {
             return Err(invalid("the mesh has no triangles".into()));
         }
         if let Some(i) = vertices.iter().position(|v| !v.is_finite()) {
-            return Err(invalid(format!("vertex {i} has a non-finite coordinate {:?}", vertices[i])));
+            return Err(invalid(format!(
+                "vertex {i} has a non-finite coordinate {:?}",
+                vertices[i]
+            )));
         }
         let n = vertices.len();
-        if let Some((t, tri)) = triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
+        if let Some((t, tri)) = triangles
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+        {
             return Err(invalid(format!(
                 "triangle {t} refers to vertex {} but the mesh has {n} vertices",
                 tri.iter().max().unwrap_or(&0)
             )));
         }
         let mesh = Self::welded(&vertices, &triangles);
-        if mesh.surface_area() <= 0.0 || !mesh.triangles.iter().any(|t| mesh.triangle_area(t) > 0.0) {
+        if mesh.surface_area() <= 0.0 || !mesh.triangles.iter().any(|t| mesh.triangle_area(t) > 0.0)
+        {
             return Err(invalid(format!(
                 "all {} triangles are degenerate (zero area)",
                 mesh.triangles.len()
@@ -70,21 +85,35 @@ impl TriangleMesh {
             .iter()
             .map(|v| {
                 let v = *v + Vec3::ZERO; // -0.0 + 0.0 == +0.0
-                *index.entry([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]).or_insert_with(|| {
-                    out.push(v);
-                    (out.len() - 1) as u32
-                })
+                *index
+                    .entry([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+                    .or_insert_with(|| {
+                        out.push(v);
+                        (out.len() - 1) as u32
+                    })
             })
             .collect();
-        let triangles = triangles.iter().map(|t| t.map(|i| remap[i as usize])).collect();
-        Self { vertices: out, triangles }
+        let triangles = triangles
+            .iter()
+            .map(|t| t.map(|i| remap[i as usize]))
+            .collect();
+        Self {
+            vertices: out,
+            triangles,
+        }
     }
 
     /// Reads an STL (binary or ASCII) or OBJ file, chosen by extension (`.stl`, `.obj`).
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        let io = |source| Error::Io { path: path.to_path_buf(), source };
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let io = |source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         match ext.as_deref() {
             Some("stl") => {
                 let bytes = std::fs::read(path).map_err(io)?;
@@ -104,7 +133,10 @@ impl TriangleMesh {
     /// Reads an STL (binary or ASCII) from any reader. `name` is used in error messages.
     pub fn from_stl_reader(mut reader: impl Read, name: &str) -> Result<Self> {
         let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).map_err(|source| Error::Io { path: name.into(), source })?;
+        reader.read_to_end(&mut bytes).map_err(|source| Error::Io {
+            path: name.into(),
+            source,
+        })?;
         Self::parse_stl(&bytes, Path::new(name))
     }
 
@@ -115,7 +147,10 @@ impl TriangleMesh {
     }
 
     fn parse_stl(bytes: &[u8], path: &Path) -> Result<Self> {
-        let format = |reason: String| Error::Format { path: path.to_path_buf(), reason };
+        let format = |reason: String| Error::Format {
+            path: path.to_path_buf(),
+            reason,
+        };
         if bytes.is_empty() {
             return Err(format("empty file".into()));
         }
@@ -127,7 +162,11 @@ impl TriangleMesh {
                 let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
                     .map_err(|e| format(format!("binary STL: {e}")))?;
                 let vertices = mesh.vertices.iter().map(|v| Vec3::from(v.0)).collect();
-                let tris = mesh.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
+                let tris = mesh
+                    .faces
+                    .iter()
+                    .map(|f| f.vertices.map(|i| i as u32))
+                    .collect();
                 return Self::checked(vertices, tris, Some(&path.display().to_string()));
             }
             if !looks_ascii(bytes) {
@@ -144,9 +183,8 @@ impl TriangleMesh {
                 bytes.len()
             )));
         }
-        let (vertices, tris) = crate::mesh_text::parse(bytes).map_err(|(line, msg)| {
-            format(format!("ASCII STL line {line}: {msg}"))
-        })?;
+        let (vertices, tris) = crate::mesh_text::parse(bytes)
+            .map_err(|(line, msg)| format(format!("ASCII STL line {line}: {msg}")))?;
         Self::checked(vertices, tris, Some(&path.display().to_string()))
     }
 
@@ -154,8 +192,15 @@ impl TriangleMesh {
         let mut text = String::new();
         reader
             .read_to_string(&mut text)
-            .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+            .map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        let opts = tobj::LoadOptions {
+            triangulate: true,
+            single_index: false,
+            ..Default::default()
+        };
         let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
             Err(tobj::LoadError::OpenFileFailed) // materials are not needed
         })
@@ -163,23 +208,49 @@ impl TriangleMesh {
             let where_ = crate::mesh_text::locate_obj_error(&text)
                 .map(|(line, what)| format!("line {line}: {what}"))
                 .unwrap_or_else(|| e.to_string());
-            Error::Format { path: path.to_path_buf(), reason: format!("OBJ {where_}") }
+            Error::Format {
+                path: path.to_path_buf(),
+                reason: format!("OBJ {where_}"),
+            }
         })?;
         let mut vertices = Vec::new();
         let mut tris = Vec::new();
         for m in &models {
             let base = vertices.len() as u32;
-            vertices.extend(m.mesh.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
-            tris.extend(m.mesh.indices.chunks_exact(3).map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+            vertices.extend(
+                m.mesh
+                    .positions
+                    .chunks_exact(3)
+                    .map(|p| Vec3::new(p[0], p[1], p[2])),
+            );
+            tris.extend(
+                m.mesh
+                    .indices
+                    .chunks_exact(3)
+                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+            );
         }
-        Self::checked(vertices, tris, Some(&path.display().to_string()))
+        // tobj accepts some bad face indices (its checks are per object); when ours then
+        // fail, name the line as for tobj's own errors.
+        Self::checked(vertices, tris, Some(&path.display().to_string())).map_err(|e| {
+            match (&e, crate::mesh_text::locate_obj_error(&text)) {
+                (Error::InvalidMesh { .. }, Some((line, what))) => Error::Format {
+                    path: path.to_path_buf(),
+                    reason: format!("OBJ line {line}: {what}"),
+                },
+                _ => e,
+            }
+        })
     }
 
     /// A closed cylinder along +z: bottom centre `base`, `radius`, `height` (world units), its
     /// round side approximated by `segments` facets (at least 3).
     pub fn cylinder(base: Vec3, radius: f32, height: f32, segments: u32) -> Result<Self> {
         if segments < 3 || !(radius > 0.0 && height > 0.0) {
-            return Err(Error::param("cylinder", "needs radius > 0, height > 0 and at least 3 segments"));
+            return Err(Error::param(
+                "cylinder",
+                "needs radius > 0, height > 0 and at least 3 segments",
+            ));
         }
         let n = segments;
         let mut v = vec![base, base + Vec3::Z * height];
@@ -201,7 +272,10 @@ impl TriangleMesh {
     /// Returns the mesh scaled about the origin by `s` (for example 25.4 for inches to mm).
     pub fn scaled(&self, s: f32) -> Result<Self> {
         if !(s.is_finite() && s > 0.0) {
-            return Err(Error::param("scale", format!("must be finite and > 0, got {s}")));
+            return Err(Error::param(
+                "scale",
+                format!("must be finite and > 0, got {s}"),
+            ));
         }
         let vertices = self.vertices.iter().map(|v| *v * s).collect();
         Self::checked(vertices, self.triangles.clone(), None)
@@ -224,12 +298,17 @@ impl TriangleMesh {
 
     /// Axis-aligned bounding box `(min, max)` in world units.
     pub fn bbox(&self) -> (Vec3, Vec3) {
-        self.vertices.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
+        self.vertices
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(*v), hi.max(*v))
+            })
     }
 
     /// Whether every edge is shared by exactly two triangles (a closed, manifold surface).
     pub fn is_closed(&self) -> bool {
-        let mut edges: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.triangles.len() * 3 / 2);
+        let mut edges: HashMap<(u32, u32), u32> =
+            HashMap::with_capacity(self.triangles.len() * 3 / 2);
         for t in &self.triangles {
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 *edges.entry((a.min(b), a.max(b))).or_default() += 1;

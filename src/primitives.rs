@@ -10,7 +10,10 @@ fn check_half_width(w: f64) -> Result<()> {
     if w.is_finite() && w >= 1.0 {
         Ok(())
     } else {
-        Err(Error::param("half_width", format!("must be at least 1 voxel, got {w}")))
+        Err(Error::param(
+            "half_width",
+            format!("must be at least 1 voxel, got {w}"),
+        ))
     }
 }
 
@@ -20,10 +23,18 @@ impl LevelSetGrid {
     pub fn sphere(center: DVec3, radius: f64, h: f64, half_width: f64) -> Result<Self> {
         check_voxel_size(h)?;
         check_half_width(half_width)?;
-        if !(radius.is_finite() && radius > h) || !center.is_finite() {
-            return Err(Error::param("radius", format!("needs a finite centre and radius > voxel size, got {radius}")));
+        if !(radius.is_finite() && radius > h && center.is_finite()) {
+            return Err(Error::param(
+                "radius",
+                format!("needs a finite centre and radius > voxel size, got {radius}"),
+            ));
         }
-        Self::wrap(bridge::make_sphere(radius, &center.to_array(), h, half_width))
+        Self::wrap(bridge::make_sphere(
+            radius,
+            &center.to_array(),
+            h,
+            half_width,
+        ))
     }
 
     /// An axis-aligned box `[min, max]` (world units; OpenVDB `createLevelSetBox`).
@@ -31,9 +42,17 @@ impl LevelSetGrid {
         check_voxel_size(h)?;
         check_half_width(half_width)?;
         if !(min.is_finite() && max.is_finite()) || (max - min).min_element() <= h {
-            return Err(Error::param("box", format!("needs finite corners more than a voxel apart, got {min} .. {max}")));
+            return Err(Error::param(
+                "box",
+                format!("needs finite corners more than a voxel apart, got {min} .. {max}"),
+            ));
         }
-        Self::wrap(bridge::make_box(&min.to_array(), &max.to_array(), h, half_width))
+        Self::wrap(bridge::make_box(
+            &min.to_array(),
+            &max.to_array(),
+            h,
+            half_width,
+        ))
     }
 
     /// Union (material of either), as a new grid. Both grids need the same voxel size.
@@ -58,9 +77,19 @@ impl LevelSetGrid {
     /// exercises the mesh route.
     pub fn demo_part(h: f64) -> Result<Self> {
         let w = f64::from(crate::grid::DEFAULT_HALF_WIDTH);
-        let mut part = Self::cuboid(DVec3::new(-30.0, -20.0, 0.0), DVec3::new(30.0, 20.0, 8.0), h, w)?;
+        let mut part = Self::cuboid(
+            DVec3::new(-30.0, -20.0, 0.0),
+            DVec3::new(30.0, 20.0, 8.0),
+            h,
+            w,
+        )?;
         let dome = Self::sphere(DVec3::new(0.0, 0.0, 4.0), 14.0, h, w)?;
-        let above = Self::cuboid(DVec3::new(-15.0, -15.0, 4.0), DVec3::new(15.0, 15.0, 19.0), h, w)?;
+        let above = Self::cuboid(
+            DVec3::new(-15.0, -15.0, 4.0),
+            DVec3::new(15.0, 15.0, 19.0),
+            h,
+            w,
+        )?;
         part = part.union(&dome.intersection(&above)?)?;
         let settings = crate::BuildSettings::new(h);
         for (x, y) in [(-20.0, -10.0), (20.0, -10.0), (-20.0, 10.0), (20.0, 10.0)] {

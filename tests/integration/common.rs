@@ -13,16 +13,56 @@ pub struct Model {
 
 /// Every model in ../shared/models with its MODELS.md scale.
 pub const MODELS: &[Model] = &[
-    Model { file: "featuretype.stl", scale: 25.4, watertight: true },
-    Model { file: "tray_bottom_1002.stl", scale: 1.0, watertight: true },
-    Model { file: "spot.obj", scale: 50.0, watertight: true },
-    Model { file: "goathead.obj", scale: 5.0, watertight: true },
-    Model { file: "tolerance_test.stl", scale: 1.0, watertight: true },
-    Model { file: "thin_wall_test.stl", scale: 1.0, watertight: true },
-    Model { file: "calibration_cube.stl", scale: 1.0, watertight: true },
-    Model { file: "bridge_spiral_test.stl", scale: 1.0, watertight: false },
-    Model { file: "extra_surface_broken.stl", scale: 1.0, watertight: false },
-    Model { file: "teapot.stl", scale: 1.0, watertight: false },
+    Model {
+        file: "featuretype.stl",
+        scale: 25.4,
+        watertight: true,
+    },
+    Model {
+        file: "tray_bottom_1002.stl",
+        scale: 1.0,
+        watertight: true,
+    },
+    Model {
+        file: "spot.obj",
+        scale: 50.0,
+        watertight: true,
+    },
+    Model {
+        file: "goathead.obj",
+        scale: 5.0,
+        watertight: true,
+    },
+    Model {
+        file: "tolerance_test.stl",
+        scale: 1.0,
+        watertight: true,
+    },
+    Model {
+        file: "thin_wall_test.stl",
+        scale: 1.0,
+        watertight: true,
+    },
+    Model {
+        file: "calibration_cube.stl",
+        scale: 1.0,
+        watertight: true,
+    },
+    Model {
+        file: "bridge_spiral_test.stl",
+        scale: 1.0,
+        watertight: false,
+    },
+    Model {
+        file: "extra_surface_broken.stl",
+        scale: 1.0,
+        watertight: false,
+    },
+    Model {
+        file: "teapot.stl",
+        scale: 1.0,
+        watertight: false,
+    },
 ];
 
 /// The models folder from LSG_MODELS, or None (tests that need it then skip, saying so).
@@ -33,7 +73,8 @@ pub fn models_dir() -> Option<PathBuf> {
 
 /// Loads a model scaled to mm.
 pub fn load(dir: &std::path::Path, m: &Model) -> TriangleMesh {
-    let mesh = TriangleMesh::from_path(dir.join(m.file)).unwrap_or_else(|e| panic!("{}: {e}", m.file));
+    let mesh =
+        TriangleMesh::from_path(dir.join(m.file)).unwrap_or_else(|e| panic!("{}: {e}", m.file));
     if m.scale == 1.0 {
         mesh
     } else {
@@ -46,4 +87,59 @@ pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lsg-test-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// A closed UV sphere of `radius` around the origin, `stacks` × `slices` facets, wound
+/// counter-clockwise seen from outside.
+pub fn uv_sphere(radius: f32, stacks: u32, slices: u32) -> (Vec<glam::Vec3>, Vec<[u32; 3]>) {
+    use glam::Vec3;
+    use std::f32::consts::{PI, TAU};
+    let mut v = vec![Vec3::Z * radius, -Vec3::Z * radius];
+    for i in 1..stacks {
+        let theta = PI * i as f32 / stacks as f32;
+        for j in 0..slices {
+            let phi = TAU * j as f32 / slices as f32;
+            v.push(
+                radius
+                    * Vec3::new(
+                        theta.sin() * phi.cos(),
+                        theta.sin() * phi.sin(),
+                        theta.cos(),
+                    ),
+            );
+        }
+    }
+    let ring = |i: u32, j: u32| 2 + (i - 1) * slices + j % slices;
+    let mut t = Vec::new();
+    for j in 0..slices {
+        t.push([0, ring(1, j), ring(1, j + 1)]);
+        t.push([ring(stacks - 1, j), 1, ring(stacks - 1, j + 1)]);
+    }
+    for i in 1..stacks - 1 {
+        for j in 0..slices {
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i, j + 1),
+                ring(i + 1, j),
+                ring(i + 1, j + 1),
+            );
+            t.push([a, c, d]);
+            t.push([a, d, b]);
+        }
+    }
+    (v, t)
+}
+
+/// A binary STL file for `triangles` (each three corners), zero normals and header.
+pub fn binary_stl(triangles: &[[glam::Vec3; 3]]) -> Vec<u8> {
+    let mut out = vec![0u8; 80];
+    out.extend((triangles.len() as u32).to_le_bytes());
+    for t in triangles {
+        out.extend([0f32; 3].iter().flat_map(|c| c.to_le_bytes()));
+        for p in t {
+            out.extend(p.to_array().iter().flat_map(|c| c.to_le_bytes()));
+        }
+        out.extend([0u8; 2]);
+    }
+    out
 }

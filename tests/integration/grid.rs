@@ -1,22 +1,422 @@
-//! LevelSetGrid: primitives, accessors, clip, files, threads.
+//! LevelSetGrid: primitives, accessors, clip, CSG, files, threads.
 
 use glam::{DVec3, IVec3};
-use levelset_grid::LevelSetGrid;
+use levelset_grid::{Error, LevelSetGrid};
+
+use crate::common::scratch;
+
+/// `n` points spread evenly over a sphere (Fibonacci spiral).
+fn sphere_points(centre: DVec3, radius: f64, n: usize) -> Vec<DVec3> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 * 2.399_963_229_728_653; // golden angle
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            centre + DVec3::new(r * t.cos(), r * t.sin(), z) * radius
+        })
+        .collect()
+}
+
+/// World centres of the active voxels with |φ| < `max_abs`.
+fn band_points(g: &LevelSetGrid, max_abs: f32) -> Vec<DVec3> {
+    let h = g.voxel_size();
+    let mut out = Vec::new();
+    g.for_each_active_batch(16, |ijk, v| {
+        out.extend(
+            ijk.iter()
+                .zip(v)
+                .filter(|(_, v)| v.abs() < max_abs)
+                .map(|(c, _)| c.as_dvec3() * h),
+        );
+    })
+    .unwrap();
+    out
+}
+
+fn worst_gradient_error(g: &LevelSetGrid, pts: &[DVec3]) -> f64 {
+    g.gradients(pts)
+        .unwrap()
+        .iter()
+        .map(|d| (d.length() - 1.0).abs())
+        .fold(0.0, f64::max)
+}
 
 #[test]
 fn sphere_centre_is_minus_background_and_surface_is_zero() {
     let h = 0.2;
     let g = LevelSetGrid::sphere(DVec3::ZERO, 5.0, h, 3.0).unwrap();
+    assert!((g.background() as f64 - 3.0 * h).abs() < 1e-6);
     assert_eq!(g.values_at(&[IVec3::ZERO]).unwrap()[0], -g.background());
-    let pts: Vec<DVec3> = (0..500)
-        .map(|i| {
-            let t = i as f64 * 0.7;
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / 500.0;
-            let r = (1.0 - z * z).sqrt();
-            DVec3::new(r * t.cos(), r * t.sin(), z) * 5.0
-        })
-        .collect();
-    let d = g.sample(&pts).unwrap();
+    assert_eq!(g.sample(&[DVec3::ZERO]).unwrap()[0] as f32, -g.background());
+    assert_eq!(
+        g.sample(&[DVec3::splat(20.0)]).unwrap()[0] as f32,
+        g.background()
+    );
+    let d = g.sample(&sphere_points(DVec3::ZERO, 5.0, 500)).unwrap();
     let worst = d.iter().fold(0f64, |m, v| m.max(v.abs()));
     assert!(worst < 0.05 * h, "max |phi| on the surface {worst}");
+    // One voxel outside and inside the surface.
+    let d = g
+        .sample(&[DVec3::new(5.0 + h, 0.0, 0.0), DVec3::new(0.0, 5.0 - h, 0.0)])
+        .unwrap();
+    assert!(
+        (d[0] - h).abs() < 0.05 * h && (d[1] + h).abs() < 0.05 * h,
+        "{d:?}"
+    );
+}
+
+#[test]
+fn sphere_gradient_is_unit_in_the_band() {
+    let h = 0.2;
+    let g = LevelSetGrid::sphere(DVec3::new(1.0, -2.0, 0.5), 5.0, h, 3.0).unwrap();
+    let pts = band_points(&g, (1.5 * h) as f32);
+    assert!(pts.len() > 5000, "{} band voxels", pts.len());
+    let worst = worst_gradient_error(&g, &pts);
+    assert!(
+        worst < 0.01,
+        "max ||grad| - 1| = {worst} over {} voxels",
+        pts.len()
+    );
+}
+
+#[test]
+fn box_centre_faces_and_gradient() {
+    let h = 0.2;
+    let (lo, hi) = (DVec3::new(-5.0, -4.0, -3.0), DVec3::new(5.0, 4.0, 3.0));
+    let g = LevelSetGrid::cuboid(lo, hi, h, 3.0).unwrap();
+    assert_eq!(g.values_at(&[IVec3::ZERO]).unwrap()[0], -g.background());
+    // Points on each face, at least 1 mm from its edges.
+    let mut face_pts = Vec::new();
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for side in [lo[axis], hi[axis]] {
+            for a in 0..=10 {
+                for b in 0..=10 {
+                    let mut p = DVec3::ZERO;
+                    p[axis] = side;
+                    p[u] = lo[u] + 1.0 + (hi[u] - lo[u] - 2.0) * a as f64 / 10.0 + 0.013;
+                    p[v] = lo[v] + 1.0 + (hi[v] - lo[v] - 2.0) * b as f64 / 10.0 - 0.007;
+                    face_pts.push(p);
+                }
+            }
+        }
+    }
+    let d = g.sample(&face_pts).unwrap();
+    let worst = d.iter().fold(0f64, |m, v| m.max(v.abs()));
+    assert!(worst < 0.05 * h, "max |phi| on the faces {worst}");
+    // Band voxels near a face and at least 5 voxels from every edge and corner.
+    let margin = 5.0 * h;
+    let pts: Vec<DVec3> = band_points(&g, (1.5 * h) as f32)
+        .into_iter()
+        .filter(|p| {
+            (0..3)
+                .filter(|&a| p[a] > lo[a] + margin && p[a] < hi[a] - margin)
+                .count()
+                == 2
+        })
+        .collect();
+    assert!(
+        pts.len() > 2000,
+        "{} band voxels away from edges",
+        pts.len()
+    );
+    let worst = worst_gradient_error(&g, &pts);
+    assert!(worst < 0.01, "max ||grad| - 1| = {worst}");
+    // Outward normals on the faces.
+    let n = g
+        .gradients(&[DVec3::new(5.0, 0.0, 0.0), DVec3::new(0.0, 0.0, -3.0)])
+        .unwrap();
+    assert!(
+        n[0].dot(DVec3::X) > 0.99 && n[1].dot(-DVec3::Z) > 0.99,
+        "{n:?}"
+    );
+}
+
+#[test]
+fn eight_threads_sample_exactly_like_one() {
+    let g = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.1, 3.0).unwrap();
+    let mut pts = sphere_points(DVec3::ZERO, 5.0, 20_000);
+    pts.extend(sphere_points(DVec3::ZERO, 5.13, 20_000));
+    pts.extend(sphere_points(DVec3::new(0.05, 0.0, 0.0), 4.91, 20_000));
+    let one = g.sample(&pts).unwrap();
+    let one_grad = g.gradients(&pts[..5000]).unwrap();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..8)
+            .map(|t| {
+                let (g, pts) = (&g, &pts);
+                s.spawn(move || {
+                    let mut out = Vec::new();
+                    // Different chunkings per thread, repeated, so the calls overlap.
+                    for _ in 0..3 {
+                        out.clear();
+                        for c in pts.chunks(997 + 512 * t) {
+                            out.extend(g.sample(c).unwrap());
+                        }
+                    }
+                    (out, g.gradients(&pts[..5000]).unwrap())
+                })
+            })
+            .collect();
+        for h in handles {
+            let (vals, grads) = h.join().unwrap();
+            assert_eq!(bits(&vals), bits(&one));
+            assert_eq!(grads, one_grad);
+        }
+    });
+}
+
+#[test]
+fn clip_floors_both_corners_to_index_space() {
+    let h = 0.2;
+    let g = LevelSetGrid::sphere(DVec3::ZERO, 3.0, h, 3.0).unwrap();
+    let slab = g
+        .clip(DVec3::new(-10.0, -10.0, 0.19), DVec3::new(10.0, 10.0, 0.19))
+        .unwrap();
+    let b = slab.index_bbox().unwrap();
+    assert_eq!((b.min.z, b.max.z), (0, 0), "{b:?}");
+    let mut n = 0;
+    slab.for_each_active_batch(8, |ijk, v| {
+        assert!(ijk.iter().all(|c| c.z == 0));
+        assert_eq!(g.values_at(ijk).unwrap(), v);
+        n += ijk.len();
+    })
+    .unwrap();
+    assert!(n > 100 && n as u64 == slab.active_voxel_count());
+    // k·h + h/2 selects index plane k.
+    let slab = g
+        .clip(DVec3::new(-10.0, -10.0, 0.3), DVec3::new(10.0, 10.0, 0.3))
+        .unwrap();
+    let b = slab.index_bbox().unwrap();
+    assert_eq!((b.min.z, b.max.z), (1, 1), "{b:?}");
+    assert!(g.clip(DVec3::ONE, DVec3::ZERO).is_err());
+}
+
+#[test]
+fn csg_union_difference_intersection() {
+    let h = 0.25;
+    let a = LevelSetGrid::sphere(DVec3::new(-2.0, 0.0, 0.0), 3.0, h, 3.0).unwrap();
+    let b = LevelSetGrid::sphere(DVec3::new(2.0, 0.0, 0.0), 3.0, h, 3.0).unwrap();
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    let pts = [
+        p(-4.0, 0.0, 0.0),
+        p(0.0, 0.0, 0.0),
+        p(4.0, 0.0, 0.0),
+        p(0.0, 0.0, 2.5),
+        p(8.0, 0.0, 0.0),
+    ];
+
+    let u = a.union(&b).unwrap();
+    assert_eq!(u.is_inside(&pts).unwrap(), [true, true, true, false, false]);
+    // Surface of A far from B, and of B far from A.
+    let d = u
+        .sample(&[p(-5.0, 0.0, 0.0), p(5.0, 0.0, 0.0), p(-2.0, 3.0, 0.0)])
+        .unwrap();
+    assert!(d.iter().all(|v| v.abs() < 0.01), "{d:?}");
+
+    let diff = a.difference(&b).unwrap();
+    assert_eq!(
+        diff.is_inside(&pts).unwrap(),
+        [true, false, false, false, false]
+    );
+    // The new surface is B's, inside A: φ = -φ_B = 0 at x = -1.
+    let d = diff
+        .sample(&[
+            p(-1.0, 0.0, 0.0),
+            p(-1.0 - h, 0.0, 0.0),
+            p(-1.0 + h, 0.0, 0.0),
+        ])
+        .unwrap();
+    assert!(
+        d[0].abs() < 0.01 && (d[1] + h).abs() < 0.01 && (d[2] - h).abs() < 0.01,
+        "{d:?}"
+    );
+
+    let i = a.intersection(&b).unwrap();
+    assert_eq!(
+        i.is_inside(&pts).unwrap(),
+        [false, true, false, false, false]
+    );
+    let d = i
+        .sample(&[p(1.0, 0.0, 0.0), p(-1.0, 0.0, 0.0), p(0.0, 0.0, 0.0)])
+        .unwrap();
+    assert!(
+        d[0].abs() < 0.01 && d[1].abs() < 0.01 && d[2] as f32 == -i.background(),
+        "{d:?}"
+    );
+
+    // The inputs are unchanged (every operation returns a new grid).
+    assert!(
+        a.is_inside(&[p(-4.0, 0.0, 0.0)]).unwrap()[0]
+            && !a.is_inside(&[p(4.0, 0.0, 0.0)]).unwrap()[0]
+    );
+    // Different voxel sizes are refused.
+    let c = LevelSetGrid::sphere(DVec3::ZERO, 3.0, 0.3, 3.0).unwrap();
+    let e = a.union(&c).unwrap_err();
+    assert!(
+        matches!(e, Error::OpenVdb { .. }) && e.to_string().contains("same transform"),
+        "{e}"
+    );
+}
+
+#[test]
+fn vdb_round_trip_is_identical() {
+    let dir = scratch("grid-vdb");
+    let mut g = LevelSetGrid::cuboid(
+        DVec3::new(-1.0, -2.0, -3.0),
+        DVec3::new(2.0, 1.0, 0.5),
+        0.1,
+        3.0,
+    )
+    .unwrap();
+    g.set_name("part").unwrap();
+    let path = dir.join("part.vdb");
+    g.write_vdb(&path).unwrap();
+    assert!(!path.with_extension("vdb.partial").exists());
+    let back = LevelSetGrid::read_vdb(&path, None).unwrap();
+    assert!(back.identical(&g));
+    assert_eq!(back.name().unwrap(), "part");
+    assert_eq!(back.voxel_size(), g.voxel_size());
+    let named = LevelSetGrid::read_vdb(&path, Some("part")).unwrap();
+    assert!(named.identical(&g));
+    let e = LevelSetGrid::read_vdb(&path, Some("other")).unwrap_err();
+    assert!(
+        matches!(e, Error::Format { .. }) && e.to_string().contains("no grid named 'other'"),
+        "{e}"
+    );
+    // A different grid is not identical.
+    let other = LevelSetGrid::cuboid(
+        DVec3::new(-1.0, -2.0, -3.0),
+        DVec3::new(2.0, 1.0, 0.6),
+        0.1,
+        3.0,
+    )
+    .unwrap();
+    assert!(!other.identical(&g));
+    // Overwriting an existing file replaces it.
+    other.write_vdb(&path).unwrap();
+    assert!(LevelSetGrid::read_vdb(&path, None)
+        .unwrap()
+        .identical(&other));
+}
+
+#[test]
+fn try_clone_is_identical_and_independent() {
+    let mut g = LevelSetGrid::sphere(DVec3::new(0.5, 0.0, 0.0), 2.0, 0.1, 3.0).unwrap();
+    g.set_name("original").unwrap();
+    let mut c = g.try_clone().unwrap();
+    assert!(c.identical(&g));
+    assert_eq!(c.name().unwrap(), "original");
+    c.set_name("copy").unwrap();
+    assert_eq!(g.name().unwrap(), "original");
+    let probe = [DVec3::new(2.5, 0.0, 0.0), DVec3::ZERO];
+    let before = g.sample(&probe).unwrap();
+    drop(g);
+    assert_eq!(c.sample(&probe).unwrap(), before);
+    assert!(c.clone().identical(&c));
+}
+
+#[test]
+fn demo_part_has_material_holes_and_dome() {
+    let h = 0.5;
+    let g = LevelSetGrid::demo_part(h).unwrap();
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    let inside = [
+        p(25.0, 0.0, 4.0),
+        p(-25.0, -15.0, 2.0),
+        p(0.0, 0.0, 4.0),
+        p(0.0, 0.0, 17.0),
+        p(0.0, -17.0, 7.0),
+    ];
+    let outside = [
+        p(20.0, 10.0, 4.0),
+        p(-20.0, 10.0, 4.0),
+        p(20.0, -10.0, 4.0),
+        p(-20.0, -10.0, 4.0),
+        p(0.0, 0.0, 19.0),
+        p(0.0, 0.0, -1.0),
+        p(35.0, 0.0, 4.0),
+        p(25.0, 0.0, 9.0),
+    ];
+    assert!(
+        g.is_inside(&inside).unwrap().iter().all(|&b| b),
+        "{:?}",
+        g.sample(&inside).unwrap()
+    );
+    assert!(
+        g.is_inside(&outside).unwrap().iter().all(|&b| !b),
+        "{:?}",
+        g.sample(&outside).unwrap()
+    );
+    // The dome's top at z = 4 + 14 = 18, the plate's top at z = 8, the hole wall at r = 4.
+    let d = g
+        .sample(&[p(0.0, 0.0, 18.0), p(25.0, 0.0, 8.0), p(24.0, 10.0, 4.0)])
+        .unwrap();
+    assert!(d.iter().all(|v| v.abs() < 0.1 * h), "{d:?}");
+    let d = g
+        .sample(&[p(0.0, 0.0, 18.0 + h), p(0.0, 0.0, 18.0 - h)])
+        .unwrap();
+    assert!(
+        (d[0] - h).abs() < 0.1 * h && (d[1] + h).abs() < 0.1 * h,
+        "{d:?}"
+    );
+}
+
+#[test]
+fn pyopenvdb_reads_our_files() {
+    let probe = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", "import pyopenvdb"])
+        .output();
+    if !probe.as_ref().is_ok_and(|o| o.status.success()) {
+        eprintln!("python3 with pyopenvdb not available (Debian: python3-openvdb): skipping");
+        return;
+    }
+    let mut g = LevelSetGrid::sphere(DVec3::new(0.3, -0.2, 0.1), 3.0, 0.15, 3.0).unwrap();
+    g.set_name("sphere").unwrap();
+    let path = scratch("pyopenvdb").join("sphere.vdb");
+    g.write_vdb(&path).unwrap();
+    let ijk = [
+        IVec3::ZERO,
+        IVec3::new(20, 0, 0),
+        IVec3::new(-1, 21, 2),
+        IVec3::new(0, 0, -19),
+        IVec3::new(100, 0, 0),
+    ];
+    let coords: Vec<[i32; 3]> = ijk.iter().map(|c| c.to_array()).collect();
+    let script = format!(
+        "import json, sys, pyopenvdb as vdb\n\
+         g = vdb.read(sys.argv[1], 'sphere')\n\
+         a = g.getConstAccessor()\n\
+         print(json.dumps({{'active': g.activeVoxelCount(), 'voxel': list(g.transform.voxelSize()),\n\
+           'level_set': g.gridClass == vdb.GridClass.LEVEL_SET, 'type': type(g).__name__,\n\
+           'values': [a.getValue(tuple(c)) for c in {coords:?}]}}))\n"
+    );
+    let out = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", &script, path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["active"].as_u64().unwrap(), g.active_voxel_count());
+    for s in v["voxel"].as_array().unwrap() {
+        assert!((s.as_f64().unwrap() - g.voxel_size()).abs() < 1e-12, "{v}");
+    }
+    assert_eq!(v["level_set"], serde_json::Value::Bool(true), "{v}");
+    assert_eq!(v["type"], "FloatGrid");
+    let ours = g.values_at(&ijk).unwrap();
+    let theirs: Vec<f32> = v["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(theirs, ours);
+    assert!(
+        ours.iter().any(|x| x.abs() < g.background()),
+        "some probes are in the band: {ours:?}"
+    );
 }

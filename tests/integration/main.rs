@@ -1,6 +1,7 @@
 //! Integration tests: one binary, since each links libopenvdb.
 
 mod common;
+mod errors;
 mod grid;
 mod models;
 mod section;
