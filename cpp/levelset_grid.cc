@@ -5,9 +5,11 @@
 #include "levelset-grid/src/ffi.rs.h"
 
 #include <openvdb/openvdb.h>
+#include <openvdb/tools/ChangeBackground.h>
 #include <openvdb/tools/Clip.h>
 #include <openvdb/tools/Composite.h>
 #include <openvdb/tools/Dense.h>
+#include <openvdb/tools/FastSweeping.h>
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetSphere.h>
 #include <openvdb/tools/MeshToVolume.h>
@@ -479,6 +481,23 @@ std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name) {
     file.close();
     if (!wanted.empty()) throw openvdb::LookupError("no grid named '" + wanted + "' in the file");
     throw openvdb::LookupError("the file holds no float level-set grid");
+}
+
+// Surface pathing: a wider narrow band for gradients. tools::dilateSdf (fast sweeping, explicitly
+// instantiated) adds `dilation` layers of voxels on both sides, solving the eikonal equation
+// outwards from the existing band (values near the surface change by ~0.003 h at most on a
+// sphere). Its result's background is wider than the band, so it is set to half_width * h:
+// voxels beyond the new band then read the clamped distance.
+std::unique_ptr<Grid> widen_level_set(const Grid &g, int32_t dilation, double half_width) {
+    require(dilation >= 1, "dilation");
+    const FloatGrid &src = G(g);
+    FloatGrid::Ptr out =
+        openvdb::tools::dilateSdf(src, int(dilation), openvdb::tools::NN_FACE_EDGE_VERTEX);
+    if (!out) throw std::runtime_error("dilateSdf returned no grid");
+    const float bg = float(half_width * src.voxelSize()[0]);
+    openvdb::tools::changeLevelSetBackground(out->tree(), bg);
+    out->setName(src.getName());
+    return wrap(out);
 }
 
 }  // namespace levelset_grid

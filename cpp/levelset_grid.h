@@ -88,4 +88,8 @@ void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<in
 void write_vdb(const Grid &g, rust::Str path);
 std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name);
 
+// Surface pathing: the narrow band widened by `dilation` voxels each side (tools::dilateSdf,
+// fast sweeping from the existing band), background set to half_width * h.
+std::unique_ptr<Grid> widen_level_set(const Grid &g, int32_t dilation, double half_width);
+
 }  // namespace levelset_grid

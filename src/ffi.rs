@@ -122,6 +122,8 @@ pub(crate) mod bridge {
 
         fn write_vdb(g: &Grid, path: &str) -> Result<()>;
         fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
+
+        fn widen_level_set(g: &Grid, dilation: i32, half_width: f64) -> Result<UniquePtr<Grid>>;
     }
 }
 
