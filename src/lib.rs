@@ -25,6 +25,7 @@ mod ffi;
 mod grid;
 mod mesh;
 mod mesh_text;
+pub mod output;
 mod pathing;
 mod primitives;
 mod section;

@@ -1,0 +1,338 @@
+//! End-to-end tests of the `lsg` binary.
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::Vec3;
+use levelset_grid::TriangleMesh;
+use serde_json::Value;
+
+fn lsg(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lsg"))
+        .args(args)
+        .output()
+        .expect("the lsg binary runs")
+}
+
+/// A fresh directory under the target's temp dir, removed first if it exists.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("lsg-cli-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `mesh` as a binary STL.
+fn write_stl(mesh: &TriangleMesh, path: &Path) {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    f.write_all(&[0u8; 80]).unwrap();
+    f.write_all(&(mesh.triangle_count() as u32).to_le_bytes())
+        .unwrap();
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| mesh.vertices()[i as usize]);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        for v in [n, a, b, c] {
+            for x in v.to_array() {
+                f.write_all(&x.to_le_bytes()).unwrap();
+            }
+        }
+        f.write_all(&[0, 0]).unwrap();
+    }
+}
+
+/// A cylinder of radius 5 and height 10 standing on z = 0, as an STL file in `dir`.
+fn cylinder_stl(dir: &Path) -> PathBuf {
+    let mesh = TriangleMesh::cylinder(Vec3::ZERO, 5.0, 10.0, 64).unwrap();
+    let path = dir.join("cylinder.stl");
+    write_stl(&mesh, &path);
+    path
+}
+
+fn keys(v: &Value) -> BTreeSet<&str> {
+    v.as_object()
+        .expect("an object")
+        .keys()
+        .map(String::as_str)
+        .collect()
+}
+
+fn signed_area(ring: &[Value]) -> f64 {
+    let p: Vec<(f64, f64)> = ring
+        .iter()
+        .map(|q| {
+            (
+                q[0].as_f64().expect("a number"),
+                q[1].as_f64().expect("a number"),
+            )
+        })
+        .collect();
+    0.5 * (0..p.len())
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+            a.0 * b.1 - b.0 * a.1
+        })
+        .sum::<f64>()
+}
+
+/// Checks the slice JSON's exact key sets and ring rules; returns (layers, rings).
+fn check_slice_json(v: &Value, axis: &str) -> (usize, usize) {
+    assert_eq!(
+        keys(v),
+        BTreeSet::from(["axis", "voxel_size", "level", "layers"])
+    );
+    assert_eq!(v["axis"], axis);
+    assert!(v["voxel_size"].as_f64().unwrap() > 0.0);
+    let layers = v["layers"].as_array().unwrap();
+    let mut rings = 0;
+    for l in layers {
+        assert_eq!(keys(l), BTreeSet::from(["position", "contours"]));
+        assert!(l["position"].as_f64().unwrap().is_finite());
+        for ring in l["contours"].as_array().unwrap() {
+            let ring = ring.as_array().unwrap();
+            assert!(ring.len() >= 3);
+            assert_ne!(ring.first(), ring.last(), "first point repeated");
+            assert!(ring.iter().all(|p| p.as_array().unwrap().len() == 2));
+            rings += 1;
+        }
+    }
+    (layers.len(), rings)
+}
+
+fn assert_one_line_error(out: &Output) {
+    assert!(
+        !out.status.success(),
+        "expected failure, got {:?}",
+        out.status
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "stderr: {err}");
+    assert!(err.starts_with("lsg: error: "), "stderr: {err}");
+    assert!(!err.contains("panicked"), "stderr: {err}");
+}
+
+#[test]
+fn demo_writes_its_files() {
+    let dir = scratch("demo");
+    let out = lsg(&["demo", "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for figure in [
+        "voxel size:",
+        "active voxels:",
+        "memory:",
+        "world bbox:",
+        "build time:",
+    ] {
+        assert!(text.contains(figure), "missing {figure} in {text}");
+    }
+    for f in ["demo.vdb", "slices.json", "slices.svg"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+        assert!(!dir.join(format!("{f}.partial")).exists());
+    }
+    let v: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("slices.json")).unwrap()).unwrap();
+    let (layers, rings) = check_slice_json(&v, "z");
+    assert_eq!(layers, 60); // 18 mm at 0.3 mm
+    assert!(rings >= layers);
+    let svg = std::fs::read_to_string(dir.join("slices.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("class=\"hole\"") && svg.contains("scale-bar"));
+    // The .vdb reads back.
+    let info = lsg(&["info", dir.join("demo.vdb").to_str().unwrap()]);
+    assert!(info.status.success());
+    assert!(String::from_utf8_lossy(&info.stdout).contains("demo_part"));
+}
+
+#[test]
+fn slice_stl_rings_are_closed_and_wound() {
+    let dir = scratch("slice");
+    let stl = cylinder_stl(&dir);
+    let json = dir.join("c.json");
+    let out = lsg(&[
+        "slice",
+        stl.to_str().unwrap(),
+        "--step",
+        "0.5",
+        "-o",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let (layers, rings) = check_slice_json(&v, "z");
+    assert_eq!(layers, 20);
+    assert_eq!(rings, 20);
+    let first = &v["layers"][0];
+    assert!((first["position"].as_f64().unwrap() - 0.25).abs() < 1e-9);
+    for l in v["layers"].as_array().unwrap() {
+        let ring = l["contours"][0].as_array().unwrap();
+        let area = signed_area(ring);
+        assert!(area < 0.0, "outer ring must be clockwise, area {area}");
+        let expect = 0.5 * 64.0 * 25.0 * (std::f64::consts::TAU / 64.0).sin();
+        assert!(
+            (-area - expect).abs() < 0.02 * expect,
+            "area {area} vs {expect}"
+        );
+    }
+    // --every and --from/--to; to stdout, quiet on stderr when piped.
+    let out = lsg(&[
+        "slice",
+        stl.to_str().unwrap(),
+        "--every",
+        "10",
+        "--from",
+        "1",
+        "--to",
+        "9",
+    ]);
+    assert!(out.status.success());
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let pos: Vec<f64> = v["layers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["position"].as_f64().unwrap())
+        .collect();
+    assert_eq!(pos.len(), 4, "{pos:?}"); // 2, 4, 6, 8
+                                         // SVG by extension.
+    let svg = dir.join("c.svg");
+    let out = lsg(&[
+        "slice",
+        stl.to_str().unwrap(),
+        "--step",
+        "1",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.matches("class=\"layer\"").count() == 10);
+}
+
+#[test]
+fn slice_calibration_cube_when_available() {
+    let Some(models) = std::env::var_os("LSG_MODELS") else {
+        return;
+    };
+    let cube = Path::new(&models).join("calibration_cube.stl");
+    let out = lsg(&["slice", cube.to_str().unwrap(), "--step", "0.3"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (layers, _) = check_slice_json(&v, "z");
+    assert_eq!(layers, 67);
+}
+
+#[test]
+fn convert_then_info() {
+    let dir = scratch("convert");
+    let stl = cylinder_stl(&dir);
+    let vdb = dir.join("c.vdb");
+    let out = lsg(&[
+        "convert",
+        stl.to_str().unwrap(),
+        vdb.to_str().unwrap(),
+        "--voxel",
+        "0.25",
+        "--half-width",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(vdb.is_file());
+    let out = lsg(&["info", vdb.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("voxel size:     0.25"), "{text}");
+    assert!(text.contains("half width:     2 voxels"), "{text}");
+    for figure in [
+        "active voxels:",
+        "leaf nodes:",
+        "memory:",
+        "index bbox:",
+        "world bbox:",
+    ] {
+        assert!(text.contains(figure), "{text}");
+    }
+    let out = lsg(&["info", stl.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("triangles:      256") && text.contains("closed:         yes"),
+        "{text}"
+    );
+    // Slicing the .vdb works too.
+    let out = lsg(&["slice", vdb.to_str().unwrap(), "--step", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(check_slice_json(&v, "z").0 >= 9);
+}
+
+#[test]
+fn bad_inputs_fail_with_one_line() {
+    let dir = scratch("bad");
+    let stl = cylinder_stl(&dir);
+    let s = stl.to_str().unwrap();
+    let missing = dir.join("missing.stl");
+    let bogus = dir.join("model.ply");
+    std::fs::write(&bogus, "ply\n").unwrap();
+    let garbage = dir.join("garbage.stl");
+    std::fs::write(&garbage, "not an stl").unwrap();
+    let out_vdb = dir.join("x.vdb");
+    let txt = dir.join("x.txt");
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["info", missing.to_str().unwrap()],
+        vec!["slice", s, "--voxel", "0"],
+        vec!["slice", s, "--voxel", "-1"],
+        vec!["slice", s, "--half-width", "0.5"],
+        vec!["slice", s, "--format", "xml"],
+        vec!["slice", s, "--axis", "w"],
+        vec!["slice", s, "--step", "0.3", "--every", "2"],
+        vec!["slice", s, "--every", "0"],
+        vec!["slice", s, "--level", "5"],
+        vec!["info", bogus.to_str().unwrap()],
+        vec!["info", garbage.to_str().unwrap()],
+        vec!["convert", s, txt.to_str().unwrap()],
+        vec![
+            "convert",
+            missing.to_str().unwrap(),
+            out_vdb.to_str().unwrap(),
+        ],
+        vec!["path", s, "--tool-axis", "0,0"],
+        vec!["path", s, "--max-angle", "200"],
+        vec!["slice", s, "-o", "/nonexistent-dir/out.json"],
+        vec!["frobnicate"],
+    ];
+    for args in cases {
+        let out = lsg(&args);
+        assert_one_line_error(&out);
+    }
+    assert!(!out_vdb.exists());
+    assert!(!Path::new("/nonexistent-dir/out.json.partial").exists());
+}
