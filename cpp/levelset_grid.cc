@@ -24,7 +24,6 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
-#include <unordered_set>
 #include <vector>
 
 namespace levelset_grid {
@@ -52,6 +51,10 @@ struct Grid::Impl {
         return leaves;
     }
 };
+
+rust::Slice<const int32_t> buffer_ints(const Buffers &b) { return {b.ints.data(), b.ints.size()}; }
+rust::Slice<const float> buffer_floats(const Buffers &b) { return {b.floats.data(), b.floats.size()}; }
+size_t buffer_split(const Buffers &b) { return b.split; }
 
 Grid::Grid(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Grid::~Grid() = default;
@@ -317,10 +320,12 @@ void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<do
     });
 }
 
-size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
-                     rust::Vec<int32_t> &coords, rust::Vec<float> &values) {
+std::unique_ptr<Buffers> active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves) {
     const auto &leaves = g.impl().leaf_array();
-    const size_t end = std::min(leaves.size(), first_leaf + max_leaves);
+    const size_t end = std::min(leaves.size(), first_leaf + std::min(max_leaves, leaves.size()));
+    auto out = std::make_unique<Buffers>();
+    auto &coords = out->ints;
+    auto &values = out->floats;
     for (size_t l = first_leaf; l < end; ++l) {
         for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
             const Coord c = it.getCoord();
@@ -330,26 +335,31 @@ size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
             values.push_back(*it);
         }
     }
-    return end;
+    out->split = end;
+    return out;
 }
 
-void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
-                   rust::Vec<int32_t> &dense_keys, rust::Vec<float> &dense_values,
-                   rust::Vec<int32_t> &const_keys, rust::Vec<float> &const_values) {
+std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, double t) {
     require(axis < 3 && t >= 0.0 && t < 1.0, "section arguments");
     const FloatGrid &grid = G(g);
     check_transform(grid);
     const int a = axis, u = axis_u(a), v = axis_v(a);
     const int planes = t > 0.0 ? 2 : 1;
-    // Tiles cut by either plane, in first-seen (deterministic traversal) order, with the leaf
-    // each plane cuts there (null where that plane has none: a leaf-slab boundary).
+    // Planes k and k+1 cut the same leaves unless k+1 starts a new 8-voxel slab; only then are
+    // the two planes' leaves matched by tile key.
+    const bool same_slab = planes == 1 || ((k + 1) & 7) != 0;
     std::unordered_map<int64_t, size_t> index;
     std::vector<std::array<const LeafT *, 2>> leaves;
     std::vector<std::pair<int32_t, int32_t>> keys;
-    for (int p = 0; p < planes; ++p) {
+    for (int p = 0; p < (same_slab ? 1 : 2); ++p) {
         auto on_leaf = [&](const LeafT &leaf) {
             const Coord o = leaf.origin();
             const int32_t tu = o[u] >> 3, tv = o[v] >> 3;
+            if (same_slab) {
+                keys.emplace_back(tu, tv);
+                leaves.push_back({&leaf, &leaf});
+                return;
+            }
             auto [it, fresh] = index.emplace(tile_key(tu, tv), keys.size());
             if (fresh) {
                 keys.emplace_back(tu, tv);
@@ -365,40 +375,67 @@ void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
                 visit_plane_leaves(*it, a, kp, on_leaf);
         }
     }
+    auto out = std::make_unique<Buffers>();
+    auto &ints = out->ints;
+    auto &floats = out->floats;
     auto acc = grid.getConstAccessor();
-    auto mix = [&](float lo, float hi) {
+    const auto mix = [&](float lo, float hi) {
         return planes == 1 ? lo : float((1.0 - t) * double(lo) + t * double(hi));
     };
-    dense_keys.reserve(2 * keys.size());
-    dense_values.reserve(64 * keys.size());
+    out->split = keys.size();
+    ints.reserve(6 * keys.size());
+    floats.resize(64 * keys.size());
+    // Local strides of u and v inside a leaf (offset = x*64 + y*8 + z).
+    const int stride[3] = {64, 8, 1};
     float vals[2][64];
     for (size_t n = 0; n < keys.size(); ++n) {
-        dense_keys.push_back(keys[n].first);
-        dense_keys.push_back(keys[n].second);
+        ints.push_back(keys[n].first);
+        ints.push_back(keys[n].second);
         for (int p = 0; p < planes; ++p) {
-            Coord c;
-            c[a] = k + p;
-            for (int j = 0; j < 8; ++j) {
-                c[v] = keys[n].second * 8 + j;
-                for (int i = 0; i < 8; ++i) {
-                    c[u] = keys[n].first * 8 + i;
-                    const LeafT *leaf = leaves[n][p];
-                    vals[p][i + 8 * j] =
-                        leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c);
+            const LeafT *leaf = leaves[n][p];
+            if (leaf) {
+                const float *data = leaf->buffer().data();
+                const int base = ((k + p) & 7) * stride[a];
+                for (int j = 0; j < 8; ++j)
+                    for (int i = 0; i < 8; ++i)
+                        vals[p][i + 8 * j] = data[base + i * stride[u] + j * stride[v]];
+            } else {
+                Coord c;
+                c[a] = k + p;
+                for (int j = 0; j < 8; ++j) {
+                    c[v] = keys[n].second * 8 + j;
+                    for (int i = 0; i < 8; ++i) {
+                        c[u] = keys[n].first * 8 + i;
+                        vals[p][i + 8 * j] = acc.getValue(c);
+                    }
                 }
             }
         }
-        for (int q = 0; q < 64; ++q) dense_values.push_back(mix(vals[0][q], vals[planes - 1][q]));
+        float *dst = floats.data() + 64 * n;
+        for (int q = 0; q < 64; ++q) dst[q] = mix(vals[0][q], vals[planes - 1][q]);
     }
+    if (keys.empty()) return out;
     // Regions next to the band tiles hold one constant each (an inactive tile or the background,
     // signed): read it once per neighbouring 8x8 block so cells across tile borders see the sign.
-    std::unordered_set<int64_t> done;
+    // A byte per tile position over the tiles' bounding box (the plane's area / 64) marks the
+    // band tiles and the neighbours already emitted.
+    int32_t u0 = keys[0].first, u1 = u0, v0 = keys[0].second, v1 = v0;
+    for (const auto &[tu, tv] : keys) {
+        u0 = std::min(u0, tu), u1 = std::max(u1, tu), v0 = std::min(v0, tv), v1 = std::max(v1, tv);
+    }
+    const int64_t w = int64_t(u1) - u0 + 3, hgt = int64_t(v1) - v0 + 3;
+    std::vector<uint8_t> mark(size_t(w * hgt), 0);
+    const auto at = [&](int32_t tu, int32_t tv) -> uint8_t & {
+        return mark[size_t((int64_t(tv) - v0 + 1) * w + (int64_t(tu) - u0 + 1))];
+    };
+    for (const auto &[tu, tv] : keys) at(tu, tv) = 1;
     for (size_t n = 0; n < keys.size(); ++n) {
-        for (int du = -1; du <= 1; ++du) {
-            for (int dv = -1; dv <= 1; ++dv) {
+        for (int dv = -1; dv <= 1; ++dv) {
+            for (int du = -1; du <= 1; ++du) {
                 const int32_t tu = keys[n].first + du, tv = keys[n].second + dv;
-                const int64_t key = tile_key(tu, tv);
-                if (index.count(key) || !done.insert(key).second) continue;
+                uint8_t &m = at(tu, tv);
+                if (m) continue;
+                m = 2;
                 float c2[2];
                 for (int p = 0; p < planes; ++p) {
                     Coord c;
@@ -407,38 +444,36 @@ void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
                     c[v] = tv * 8;
                     c2[p] = acc.getValue(c);
                 }
-                const_keys.push_back(tu);
-                const_keys.push_back(tv);
-                const_values.push_back(mix(c2[0], c2[planes - 1]));
+                ints.push_back(tu);
+                ints.push_back(tv);
+                floats.push_back(mix(c2[0], c2[planes - 1]));
             }
         }
     }
+    return out;
 }
 
-void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<int32_t> bbox_out,
-                          rust::Vec<float> &values) {
-    require(bbox_out.size() == 4 && axis < 3, "dense plane arguments");
+std::unique_ptr<Buffers> dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k) {
+    require(axis < 3, "axis");
+    auto out = std::make_unique<Buffers>();
     const FloatGrid &grid = G(g);
     check_transform(grid);
     const int a = axis, u = axis_u(a), v = axis_v(a);
     const double h = grid.voxelSize()[0];
     openvdb::CoordBBox all = grid.evalActiveVoxelBoundingBox();
-    for (int i = 0; i < 4; ++i) bbox_out[i] = 0;
-    if (all.empty()) return;
+    if (all.empty()) return out;
     // The paper's route: clip a one-voxel slab (k*h + h/2: clip floors both corners to index k),
     // then copy the slab densely.
     Vec3d lo = grid.indexToWorld(all.min().asVec3d()), hi = grid.indexToWorld(all.max().asVec3d());
     lo[a] = hi[a] = k * h + 0.5 * h;
     const FloatGrid::Ptr slab = openvdb::tools::clip(grid, openvdb::BBoxd(lo, hi), true);
     openvdb::CoordBBox box = slab->evalActiveVoxelBoundingBox();
-    if (box.empty()) return;
+    if (box.empty()) return out;
     openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box);
     openvdb::tools::copyToDense(*slab, dense);
-    bbox_out[0] = box.min()[u];
-    bbox_out[1] = box.min()[v];
-    bbox_out[2] = box.max()[u];
-    bbox_out[3] = box.max()[v];
+    out->ints = {box.min()[u], box.min()[v], box.max()[u], box.max()[v]};
     const int nu = box.max()[u] - box.min()[u] + 1, nv = box.max()[v] - box.min()[v] + 1;
+    auto &values = out->floats;
     values.reserve(size_t(nu) * size_t(nv));
     Coord c;
     c[a] = k;
@@ -449,6 +484,7 @@ void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<in
             values.push_back(dense.getValue(c));
         }
     }
+    return out;
 }
 
 void write_vdb(const Grid &g, rust::Str path) {

@@ -7,6 +7,7 @@
 #include <exception>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "rust/cxx.h"
 
@@ -28,6 +29,18 @@ static void trycatch(Try &&func, Fail &&fail) noexcept try {
 namespace levelset_grid {
 
 struct ProgressSink;  // Rust type: progress callback and cancel flag (thread-safe)
+
+// Bulk results handed to Rust as slices: filling a rust::Vec element by element would cost
+// several FFI calls per element.
+class Buffers {
+public:
+    std::vector<int32_t> ints;
+    std::vector<float> floats;
+    size_t split = 0;  // meaning depends on the producer (documented there)
+};
+rust::Slice<const int32_t> buffer_ints(const Buffers &b);
+rust::Slice<const float> buffer_floats(const Buffers &b);
+size_t buffer_split(const Buffers &b);
 
 class Grid {
 public:
@@ -73,16 +86,17 @@ bool identical(const Grid &a, const Grid &b);
 void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out);
 void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
 void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
-size_t active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves,
-                     rust::Vec<int32_t> &coords, rust::Vec<float> &values);
+// Active voxels of leaves [first_leaf, first_leaf + max_leaves): ints = i,j,k triples,
+// floats = values, split = the next leaf index.
+std::unique_ptr<Buffers> active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves);
 
 // Cross-sections: the 8x8 tiles of voxel plane k, or (t > 0) of (1-t)*plane k + t*plane k+1
 // (sparse); or plane k from a clipped slab, copied densely (the paper's route)
-void section_tiles(const Grid &g, uint8_t axis, int32_t k, double t,
-                   rust::Vec<int32_t> &dense_keys, rust::Vec<float> &dense_values,
-                   rust::Vec<int32_t> &const_keys, rust::Vec<float> &const_values);
-void dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k, rust::Slice<int32_t> bbox_out,
-                          rust::Vec<float> &values);
+// ints = (tu, tv) keys of the dense tiles, then of the constant tiles; split = number of dense
+// tiles; floats = 64 values per dense tile (u fastest), then one per constant tile.
+std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, double t);
+// ints = umin, vmin, umax, vmax (empty when the slab is empty); floats = values, u fastest.
+std::unique_ptr<Buffers> dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k);
 
 // Files
 void write_vdb(const Grid &g, rust::Str path);

@@ -23,7 +23,9 @@ impl ProgressSink {
     /// Whether the caller's cancel flag is set (checked again after OpenVDB returns, since an
     /// interrupted meshToVolume hands back a partial grid without any error).
     pub(crate) fn cancelled(&self) -> bool {
-        self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
     }
 }
 
@@ -49,6 +51,12 @@ pub(crate) mod bridge {
 
         /// An OpenVDB float grid (level set), owned through a private implementation.
         type Grid;
+        /// Bulk results (integers, floats, a split index) read as slices.
+        type Buffers;
+
+        fn buffer_ints(b: &Buffers) -> &[i32];
+        fn buffer_floats(b: &Buffers) -> &[f32];
+        fn buffer_split(b: &Buffers) -> usize;
 
         fn mesh_to_level_set(
             points: &[f32],
@@ -98,27 +106,10 @@ pub(crate) mod bridge {
             g: &Grid,
             first_leaf: usize,
             max_leaves: usize,
-            coords: &mut Vec<i32>,
-            values: &mut Vec<f32>,
-        ) -> Result<usize>;
+        ) -> Result<UniquePtr<Buffers>>;
 
-        fn section_tiles(
-            g: &Grid,
-            axis: u8,
-            k: i32,
-            t: f64,
-            dense_keys: &mut Vec<i32>,
-            dense_values: &mut Vec<f32>,
-            const_keys: &mut Vec<i32>,
-            const_values: &mut Vec<f32>,
-        ) -> Result<()>;
-        fn dense_plane_via_clip(
-            g: &Grid,
-            axis: u8,
-            k: i32,
-            bbox_out: &mut [i32],
-            values: &mut Vec<f32>,
-        ) -> Result<()>;
+        fn section_tiles(g: &Grid, axis: u8, k: i32, t: f64) -> Result<UniquePtr<Buffers>>;
+        fn dense_plane_via_clip(g: &Grid, axis: u8, k: i32) -> Result<UniquePtr<Buffers>>;
 
         fn write_vdb(g: &Grid, path: &str) -> Result<()>;
         fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;

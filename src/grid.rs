@@ -364,19 +364,13 @@ impl LevelSetGrid {
         mut f: impl FnMut(&[IVec3], &[f32]),
     ) -> Result<()> {
         let per = leaves_per_batch.max(1);
-        let (mut coords, mut values) = (Vec::new(), Vec::new());
         let mut next = 0usize;
         let total = self.leaf_count() as usize;
         while next < total {
-            coords.clear();
-            values.clear();
-            next = bridge::active_voxels(self.raw(), next, per, &mut coords, &mut values)
-                .map_err(Error::from_cxx)?;
-            let ijk: Vec<IVec3> = coords
-                .chunks_exact(3)
-                .map(|c| IVec3::new(c[0], c[1], c[2]))
-                .collect();
-            f(&ijk, &values);
+            let buf = bridge::active_voxels(self.raw(), next, per).map_err(Error::from_cxx)?;
+            let ijk: &[IVec3] = bytemuck::cast_slice(bridge::buffer_ints(&buf));
+            f(ijk, bridge::buffer_floats(&buf));
+            next = bridge::buffer_split(&buf);
         }
         Ok(())
     }

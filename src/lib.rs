@@ -28,14 +28,15 @@ mod mesh_text;
 pub mod output;
 mod pathing;
 mod primitives;
+pub mod reference;
 mod section;
 mod slice;
-pub mod reference;
 mod vdb;
 
 pub use error::{Error, Result};
 pub use grid::{BuildSettings, IndexBox, LevelSetGrid, DEFAULT_HALF_WIDTH, DEFAULT_MEMORY_LIMIT};
-pub use levelset_contour::{Polygon, Ring, DVec2};
+pub use levelset_contour;
+pub use levelset_contour::{DVec2, Polygon, Ring};
 pub use mesh::TriangleMesh;
 pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_WIDTH};
 pub use section::{Axis, Contour, CrossSection};

@@ -1,7 +1,7 @@
 //! [`CrossSection`]: a planar cut of a [`LevelSetGrid`] along x, y or z, and its contours.
 
 use levelset_contour::{
-    assemble_polygons, trace, DenseField, Ring, ScalarField, Tile, TiledField, TraceOptions, DVec2,
+    assemble_polygons, trace, DVec2, DenseField, Ring, ScalarField, Tile, TiledField, TraceOptions,
 };
 
 use crate::ffi::bridge;
@@ -61,7 +61,10 @@ impl std::str::FromStr for Axis {
             "x" => Ok(Axis::X),
             "y" => Ok(Axis::Y),
             "z" => Ok(Axis::Z),
-            _ => Err(Error::param("axis", format!("expected x, y or z, got `{s}`"))),
+            _ => Err(Error::param(
+                "axis",
+                format!("expected x, y or z, got `{s}`"),
+            )),
         }
     }
 }
@@ -107,34 +110,64 @@ impl CrossSection {
     pub fn new(grid: &LevelSetGrid, axis: Axis, position: f64) -> Result<Self> {
         let h = grid.voxel_size();
         if !position.is_finite() {
-            return Err(Error::param("position", format!("must be finite, got {position}")));
+            return Err(Error::param(
+                "position",
+                format!("must be finite, got {position}"),
+            ));
         }
         let x = position / h;
         // Positions within a billionth of a voxel of a plane read that plane exactly.
         const SNAP: f64 = 1e-9;
-        let (k, t) = if (x - x.round()).abs() < SNAP { (x.round(), 0.0) } else { (x.floor(), x - x.floor()) };
+        let (k, t) = if (x - x.round()).abs() < SNAP {
+            (x.round(), 0.0)
+        } else {
+            (x.floor(), x - x.floor())
+        };
         if k.abs() > f64::from(i32::MAX - 1) {
-            return Err(Error::param("position", format!("{position} is outside the index range")));
+            return Err(Error::param(
+                "position",
+                format!("{position} is outside the index range"),
+            ));
         }
         let field = plane_tiles(grid, axis, k as i32, t)?;
-        Ok(Self { axis, position, voxel_size: h, field: Field::Tiled(field) })
+        Ok(Self {
+            axis,
+            position,
+            voxel_size: h,
+            field: Field::Tiled(field),
+        })
     }
 
     /// The paper's route for voxel plane `k`: `tools::clip` of a one-voxel slab (corners at
     /// k·h + h/2, which clip floors to k) and a dense copy of its active bounding box.
     pub fn dense_via_clip(grid: &LevelSetGrid, axis: Axis, k: i32) -> Result<Self> {
-        let mut bbox = [0i32; 4];
-        let mut values = Vec::new();
-        bridge::dense_plane_via_clip(grid.raw(), axis.index() as u8, k, &mut bbox, &mut values)
+        let buf = bridge::dense_plane_via_clip(grid.raw(), axis.index() as u8, k)
             .map_err(Error::from_cxx)?;
+        let (bbox, values) = (bridge::buffer_ints(&buf), bridge::buffer_floats(&buf));
         let bg = f64::from(grid.background());
-        let (w, hgt) = if values.is_empty() {
-            (0, 0)
-        } else {
-            ((bbox[2] - bbox[0] + 1) as usize, (bbox[3] - bbox[1] + 1) as usize)
+        let (origin, w, hgt) = match bbox {
+            [u0, v0, u1, v1] => ([*u0, *v0], (u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize),
+            _ => ([0, 0], 0, 0),
         };
-        let field = DenseField::new([bbox[0], bbox[1]], w, hgt, values)?.with_band(-bg, bg).with_outside(bg);
-        Ok(Self { axis, position: f64::from(k) * grid.voxel_size(), voxel_size: grid.voxel_size(), field: Field::Dense(field) })
+        let field = DenseField::new(origin, w, hgt, values.to_vec())?
+            .with_band(-bg, bg)
+            .with_outside(bg);
+        Ok(Self {
+            axis,
+            position: f64::from(k) * grid.voxel_size(),
+            voxel_size: grid.voxel_size(),
+            field: Field::Dense(field),
+        })
+    }
+
+    /// The dense samples of a section made by [`CrossSection::dense_via_clip`] (lattice index
+    /// space of the (u, v) frame: sample (i, j) lies at world (i·h, j·h)); `None` for a sparse
+    /// section.
+    pub fn dense_field(&self) -> Option<&DenseField> {
+        match &self.field {
+            Field::Dense(d) => Some(d),
+            Field::Tiled(_) => None,
+        }
     }
 
     /// The section axis.
@@ -176,7 +209,10 @@ impl CrossSection {
             Field::Dense(f) => trace_field(f, &opts)?,
         };
         let h = self.voxel_size;
-        Ok((c.rings.iter().map(|r| r.map(|p| p * h)).collect(), c.dropped_specks))
+        Ok((
+            c.rings.iter().map(|r| r.map(|p| p * h)).collect(),
+            c.dropped_specks,
+        ))
     }
 
     /// The contours at `level` assembled into polygons with holes (outer clockwise, holes
@@ -193,16 +229,25 @@ fn trace_field(f: &impl ScalarField, opts: &TraceOptions) -> Result<levelset_con
 /// Reads voxel plane `k` (or, for t > 0, the mix (1−t)·plane k + t·plane k+1) as tiles: the
 /// leaves the plane cuts, and constants for the regions next to them. One FFI crossing.
 fn plane_tiles(grid: &LevelSetGrid, axis: Axis, k: i32, t: f64) -> Result<TiledField> {
-    let (mut dk, mut dv, mut ck, mut cv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    bridge::section_tiles(grid.raw(), axis.index() as u8, k, t, &mut dk, &mut dv, &mut ck, &mut cv)
-        .map_err(Error::from_cxx)?;
+    let buf =
+        bridge::section_tiles(grid.raw(), axis.index() as u8, k, t).map_err(Error::from_cxx)?;
+    let (keys, values, dense) = (
+        bridge::buffer_ints(&buf),
+        bridge::buffer_floats(&buf),
+        bridge::buffer_split(&buf),
+    );
     let bg = f64::from(grid.background());
     let mut field = TiledField::new(Some((-bg, bg))).with_outside(bg);
-    for (key, values) in dk.chunks_exact(2).zip(dv.chunks_exact(64)) {
-        let tile: Box<[f32; 64]> = Box::new(values.try_into().expect("chunks of 64"));
+    let (dense_keys, const_keys) = keys.split_at(2 * dense);
+    let (dense_values, const_values) = values.split_at(64 * dense);
+    for (key, v) in dense_keys
+        .chunks_exact(2)
+        .zip(dense_values.chunks_exact(64))
+    {
+        let tile: Box<[f32; 64]> = Box::new(v.try_into().expect("chunks of 64"));
         field.insert([key[0], key[1]], Tile::Dense(tile));
     }
-    for (key, &v) in ck.chunks_exact(2).zip(&cv) {
+    for (key, &v) in const_keys.chunks_exact(2).zip(const_values) {
         field.insert([key[0], key[1]], Tile::Constant(v));
     }
     Ok(field)

@@ -59,7 +59,14 @@ pub struct SliceSettings {
 impl SliceSettings {
     /// Slices along `axis` with `plan` over the whole part at level 0.
     pub fn new(axis: Axis, plan: LayerPlan) -> Self {
-        Self { axis, plan, from: None, to: None, level: 0.0, extent: None }
+        Self {
+            axis,
+            plan,
+            from: None,
+            to: None,
+            level: 0.0,
+            extent: None,
+        }
     }
 }
 
@@ -87,7 +94,10 @@ impl LevelSetGrid {
     pub fn layer_positions(&self, s: &SliceSettings) -> Result<Vec<f64>> {
         if let LayerPlan::Positions(p) = &s.plan {
             if let Some(bad) = p.iter().find(|x| !x.is_finite()) {
-                return Err(Error::param("positions", format!("must be finite, got {bad}")));
+                return Err(Error::param(
+                    "positions",
+                    format!("must be finite, got {bad}"),
+                ));
             }
             return Ok(p.clone());
         }
@@ -95,17 +105,25 @@ impl LevelSetGrid {
             Some(e) => Some(e),
             None => self.surface_extent(s.axis)?,
         };
-        let Some((z0, z1)) = extent else { return Ok(Vec::new()) };
+        let Some((z0, z1)) = extent else {
+            return Ok(Vec::new());
+        };
         let from = s.from.unwrap_or(z0).max(z0);
         let to = s.to.unwrap_or(z1).min(z1);
         let h = self.voxel_size();
         let out = match s.plan {
             LayerPlan::LayerHeight(t) => {
                 if !(t.is_finite() && t > 0.0) {
-                    return Err(Error::param("layer height", format!("must be finite and > 0, got {t}")));
+                    return Err(Error::param(
+                        "layer height",
+                        format!("must be finite and > 0, got {t}"),
+                    ));
                 }
                 let count = ((z1 - z0) / t).floor() as i64 + 1;
-                (0..count).map(|i| z0 + t / 2.0 + i as f64 * t).filter(|&z| z >= from && z <= to && z < z1).collect()
+                (0..count)
+                    .map(|i| z0 + t / 2.0 + i as f64 * t)
+                    .filter(|&z| z >= from && z <= to && z < z1)
+                    .collect()
             }
             LayerPlan::EveryNthPlane(n) => {
                 if n == 0 {
@@ -113,8 +131,15 @@ impl LevelSetGrid {
                 }
                 let n = i64::from(n);
                 let first = ((from / h).ceil() as i64).div_euclid(n) * n;
-                let first = if (first as f64) * h < from { first + n } else { first };
-                (0..).map(|i| (first + i * n) as f64 * h).take_while(|&z| z <= to).collect()
+                let first = if (first as f64) * h < from {
+                    first + n
+                } else {
+                    first
+                };
+                (0..)
+                    .map(|i| (first + i * n) as f64 * h)
+                    .take_while(|&z| z <= to)
+                    .collect()
             }
             LayerPlan::Positions(_) => unreachable!("handled above"),
         };
@@ -134,7 +159,11 @@ impl LevelSetGrid {
     /// assert!(layers.iter().all(|l| l.contours.len() == 1));
     /// # Ok::<(), levelset_grid::Error>(())
     /// ```
-    pub fn slice(&self, s: &SliceSettings, progress: Option<&(dyn Fn(usize, usize) + Sync)>) -> Result<Vec<Layer>> {
+    pub fn slice(
+        &self,
+        s: &SliceSettings,
+        progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    ) -> Result<Vec<Layer>> {
         let positions = self.layer_positions(s)?;
         self.slice_at(s.axis, &positions, s.level, progress)
     }
@@ -152,11 +181,16 @@ impl LevelSetGrid {
         positions
             .par_iter()
             .map(|&position| {
-                let (contours, dropped_specks) = CrossSection::new(self, axis, position)?.trace(level)?;
+                let (contours, dropped_specks) =
+                    CrossSection::new(self, axis, position)?.trace(level)?;
                 if let Some(p) = progress {
                     p(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 }
-                Ok(Layer { position, contours, dropped_specks })
+                Ok(Layer {
+                    position,
+                    contours,
+                    dropped_specks,
+                })
             })
             .collect()
     }

@@ -21,6 +21,14 @@ pub trait ScalarField {
     /// [`band`](Self::band). The order must be deterministic.
     fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32));
 
+    /// Like [`for_each_candidate_cell`](Self::for_each_candidate_cell) for one `level`: may
+    /// leave out cells that have no sign change at that level (the tracer calls this). The
+    /// default gives every candidate.
+    fn for_each_candidate_cell_at(&self, level: f64, f: &mut dyn FnMut(i32, i32)) {
+        let _ = level;
+        self.for_each_candidate_cell(f);
+    }
+
     /// Open interval of levels the field represents faithfully (a level set:
     /// `(-background, +background)`); `None` = unbounded.
     fn band(&self) -> Option<(f64, f64)> {

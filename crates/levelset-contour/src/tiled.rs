@@ -51,8 +51,18 @@ pub struct TiledField {
 /// What the candidate sweep needs to know about a tile.
 #[derive(Clone, Copy, PartialEq)]
 enum Kind {
-    Dense,
+    /// A dense tile and its side of the level being traced (`Mixed` when unknown).
+    Dense(Side),
     Constant(f32),
+}
+
+impl Kind {
+    fn side(self, level: f64) -> Side {
+        match self {
+            Kind::Dense(s) => s,
+            Kind::Constant(c) => side_of(c, level),
+        }
+    }
 }
 
 /// Monotone cursor over one row of tiles sorted by `tx`.
@@ -133,18 +143,19 @@ impl TiledField {
 
     /// Tile coordinates in candidate order: by `ty`, then `tx`.
     pub fn tile_keys(&self) -> Vec<[i32; 2]> {
-        self.sorted().into_iter().map(|(k, _)| k).collect()
+        self.sorted(None).into_iter().map(|(k, _)| k).collect()
     }
 
     /// Tiles with their kinds, sorted by `ty`, then `tx`.
-    fn sorted(&self) -> Vec<([i32; 2], Kind)> {
+    /// Tiles sorted by `(ty, tx)`; for `Some(level)` dense tiles carry their side of it.
+    fn sorted(&self, level: Option<f64>) -> Vec<([i32; 2], Kind)> {
         let mut v: Vec<([i32; 2], Kind)> = self
             .tiles
             .iter()
             .map(|(&packed, tile)| {
                 let key = [(packed >> 32) as u32 as i32, packed as u32 as i32];
                 let kind = match tile {
-                    Tile::Dense(_) => Kind::Dense,
+                    Tile::Dense(v) => Kind::Dense(level.map_or(Side::Mixed, |l| dense_side(v, l))),
                     Tile::Constant(c) => Kind::Constant(*c),
                 };
                 (key, kind)
@@ -232,6 +243,40 @@ impl TiledField {
         }
     }
 
+    /// [`dense_tile_cells`](Self::dense_tile_cells) without the cells whose corners all lie
+    /// in tiles on this tile's side (`own`) of the level, or in absent tiles. `around[dy][dx]`
+    /// is the side of tile `[tx + dx - 1, ty + dy - 1]`.
+    fn dense_tile_cells_at(
+        &self,
+        tx: i32,
+        ty: i32,
+        own: Side,
+        around: &[[Option<Side>; 3]; 3],
+        f: &mut dyn FnMut(i32, i32),
+    ) {
+        if own == Side::Mixed {
+            return self.dense_tile_cells(tx, ty, f);
+        }
+        let differs = |s: Option<Side>| s.is_some_and(|s| s != own);
+        if !around.iter().flatten().any(|&s| differs(s)) {
+            return;
+        }
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        self.dense_tile_cells(tx, ty, &mut |i, j| {
+            let reaches =
+                [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                    .iter()
+                    .any(|&(ci, cj)| {
+                        let dx = (ci - x0).div_euclid(TILE) + 1;
+                        let dy = (cj - y0).div_euclid(TILE) + 1;
+                        differs(around[dy as usize][dx as usize])
+                    });
+            if reaches {
+                f(i, j);
+            }
+        });
+    }
+
     /// Boundary cells of constant tile `[tx, ty]` whose corners differ and touch no dense tile.
     fn flat_border_cells(&self, tx: i32, ty: i32, out: &mut Vec<(i32, i32)>) {
         let (x0, y0) = (tx * TILE, ty * TILE);
@@ -265,14 +310,35 @@ fn compact(v: Box<[f32; 64]>) -> Tile {
     }
 }
 
-impl ScalarField for TiledField {
-    #[inline]
-    fn value(&self, i: i32, j: i32) -> f64 {
-        self.get(i, j).map_or_else(|| self.outside(), f64::from)
-    }
+/// Where a tile lies relative to a level.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Inside,
+    Outside,
+    Mixed,
+}
 
-    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
-        let tiles = self.sorted();
+fn dense_side(v: &[f32; 64], level: f64) -> Side {
+    let first = side_of(v[0], level);
+    if v.iter().all(|&x| side_of(x, level) == first) {
+        first
+    } else {
+        Side::Mixed
+    }
+}
+
+fn side_of(v: f32, level: f64) -> Side {
+    if f64::from(v) < level {
+        Side::Inside
+    } else {
+        Side::Outside
+    }
+}
+
+impl TiledField {
+    /// Every candidate cell, or for `Some(level)` those that can change sign at that level.
+    fn candidates(&self, level: Option<f64>, f: &mut dyn FnMut(i32, i32)) {
+        let tiles = self.sorted(level);
         // Rows of equal ty, so neighbours are found by sweeping, not hashing.
         let rows: Vec<&[([i32; 2], Kind)]> = tiles.chunk_by(|a, b| a.0[1] == b.0[1]).collect();
         let mut flat = Vec::new();
@@ -289,13 +355,19 @@ impl ScalarField for TiledField {
                     .each_mut()
                     .map(|c| c.as_mut().map_or([None; 3], |c| c.window(tx)));
                 match kind {
-                    Kind::Dense => self.dense_tile_cells(tx, ty, f),
+                    Kind::Dense(side) => match level {
+                        None => self.dense_tile_cells(tx, ty, f),
+                        Some(level) => {
+                            let around = windows.map(|w| w.map(|k| k.map(|k| k.side(level))));
+                            self.dense_tile_cells_at(tx, ty, side, &around, f)
+                        }
+                    },
                     Kind::Constant(_) => {
                         let differs = windows
                             .iter()
                             .flatten()
                             .flatten()
-                            .any(|&n| n != Kind::Dense && n != kind);
+                            .any(|&n| !matches!(n, Kind::Dense(_)) && n != kind);
                         if differs {
                             self.flat_border_cells(tx, ty, &mut flat);
                         }
@@ -309,6 +381,24 @@ impl ScalarField for TiledField {
         for (i, j) in flat {
             f(i, j);
         }
+    }
+}
+
+impl ScalarField for TiledField {
+    #[inline]
+    fn value(&self, i: i32, j: i32) -> f64 {
+        self.get(i, j).map_or_else(|| self.outside(), f64::from)
+    }
+
+    fn for_each_candidate_cell(&self, f: &mut dyn FnMut(i32, i32)) {
+        self.candidates(None, f);
+    }
+
+    /// For one level, dense tiles lying wholly on one side of it (common: a plane through a
+    /// thin plate cuts leaves all over its area) give only the cells that reach a tile on the
+    /// other side, so the scan grows with the contour, not with the band's area in the plane.
+    fn for_each_candidate_cell_at(&self, level: f64, f: &mut dyn FnMut(i32, i32)) {
+        self.candidates(Some(level), f);
     }
 
     fn band(&self) -> Option<(f64, f64)> {

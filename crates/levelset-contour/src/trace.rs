@@ -114,7 +114,7 @@ pub fn trace(
         out: Contours::default(),
     };
     let mut result = Ok(());
-    field.for_each_candidate_cell(&mut |i, j| {
+    field.for_each_candidate_cell_at(level, &mut |i, j| {
         if result.is_ok() {
             result = tracer.scan_cell(i, j);
         }

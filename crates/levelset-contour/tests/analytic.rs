@@ -318,7 +318,7 @@ fn constant_tiles_alone_are_traced_like_dense_samples() {
     }
     t.insert([2, 1], Tile::Constant(-0.5));
     t.insert([3, 3], Tile::Constant(2.0)); // same as the outside: no border
-    // Borders with absent tiles are no candidates, so surround the tiles with outside ones.
+                                           // Borders with absent tiles are no candidates, so surround the tiles with outside ones.
     for ty in -1..=4 {
         for tx in -1..=6 {
             if t.tile([tx, ty]).is_none() {
