@@ -515,6 +515,34 @@ pub struct PathLayerView<'a> {
     pub rejected: &'a [DVec3],
 }
 
+impl<'a> From<&'a crate::SurfacePath> for PathView<'a> {
+    fn from(p: &'a crate::SurfacePath) -> Self {
+        Self {
+            section: p.section,
+            position: p.position,
+            points: &p.points,
+            normals: &p.normals,
+            closed: p.closed,
+        }
+    }
+}
+
+impl<'a> From<&'a crate::PathLayer> for PathLayerView<'a> {
+    fn from(l: &'a crate::PathLayer) -> Self {
+        Self {
+            position: l.position,
+            paths: l.paths.iter().map(PathView::from).collect(),
+            rejected: &l.rejected,
+        }
+    }
+}
+
+/// Borrowed views of [`LevelSetGrid::surface_paths`](crate::LevelSetGrid::surface_paths)'s
+/// result, for the path writers.
+pub fn path_views(layers: &[crate::PathLayer]) -> Vec<PathLayerView<'_>> {
+    layers.iter().map(PathLayerView::from).collect()
+}
+
 /// Maps a world point onto a picture's two axes.
 type Projection = fn(DVec3) -> (f64, f64);
 
@@ -529,6 +557,18 @@ pub struct PathHeader {
     pub tool_axis: DVec3,
     /// The largest angle allowed between a surface normal and the tool axis, degrees.
     pub max_angle_deg: f64,
+}
+
+impl PathHeader {
+    /// The header for paths along `axis` on a grid of `voxel_size`, made with `tool`.
+    pub fn new(axis: Axis, voxel_size: f64, tool: &crate::Tool) -> Self {
+        Self {
+            axis,
+            voxel_size,
+            tool_axis: tool.orientation(),
+            max_angle_deg: tool.max_angle_deg(),
+        }
+    }
 }
 
 fn vec3(w: &mut impl Write, what: &'static str, p: DVec3) -> Result<()> {

@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use glam::DVec3;
-use levelset_grid::{Axis, LevelSetGrid};
+use levelset_grid::output::{self, PathHeader, SvgOptions};
+use levelset_grid::{Axis, LayerPlan, LevelSetGrid, PathLayer, PathSettings, Tool};
 
 use crate::{BuildArgs, CliResult};
 
@@ -76,28 +77,109 @@ fn parse_angle(s: &str) -> Result<f64, String> {
     }
 }
 
-/// `lsg path`: not available until the library's surface-pathing module lands.
-pub fn cmd_path(a: &PathArgs) -> CliResult<()> {
-    let _ = (
-        &a.model,
-        &a.build,
-        a.axis,
-        a.every,
-        a.tool_axis,
-        a.max_angle,
-        a.simplify,
-        a.format,
-        &a.out,
+fn write_paths(
+    format: PathFormat,
+    out: Option<&Path>,
+    header: &PathHeader,
+    layers: &[PathLayer],
+) -> CliResult<()> {
+    let views = output::path_views(layers);
+    match format {
+        PathFormat::Json => crate::emit(out, |w| output::write_paths_json(w, header, &views)),
+        PathFormat::Csv => crate::emit(out, |w| output::write_paths_csv(w, &views)),
+        PathFormat::Svg => {
+            let svg = output::paths_svg(header, &views, &SvgOptions::default());
+            crate::emit(out, |w| {
+                w.write_all(svg.as_bytes())
+                    .map_err(|source| levelset_grid::Error::Io {
+                        path: "<output>".into(),
+                        source,
+                    })
+            })
+        }
+    }
+}
+
+fn compute(grid: &LevelSetGrid, settings: &PathSettings) -> CliResult<Vec<PathLayer>> {
+    let total = grid
+        .layer_positions(&settings.slice_settings())
+        .map_err(crate::lib)?
+        .len();
+    let pb = crate::bar(total as u64, "pathing");
+    let progress = pb
+        .clone()
+        .map(|pb| move |done: usize, _total: usize| pb.set_position(done as u64));
+    let layers = grid.surface_paths(
+        settings,
+        progress
+            .as_ref()
+            .map(|p| p as &(dyn Fn(usize, usize) + Sync)),
     );
-    Err(
-        "surface paths are not available in this build (the library has no pathing module yet)"
-            .into(),
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    layers.map_err(crate::lib)
+}
+
+fn format_of(format: Option<PathFormat>, out: Option<&Path>) -> PathFormat {
+    format.unwrap_or_else(|| {
+        match out
+            .and_then(|p| p.extension())
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("csv") => PathFormat::Csv,
+            Some("svg") => PathFormat::Svg,
+            _ => PathFormat::Json,
+        }
+    })
+}
+
+/// `lsg path`: surface paths on every N-th voxel plane along the axis.
+pub fn cmd_path(a: &PathArgs) -> CliResult<()> {
+    let tool = Tool::new(a.tool_axis, a.max_angle).map_err(crate::lib)?;
+    let m = crate::load(&a.model, &a.build)?;
+    let mut settings = PathSettings::new(a.axis, LayerPlan::EveryNthPlane(a.every), tool);
+    settings.simplify = a.simplify;
+    settings.extent = m.mesh.as_ref().map(|mesh| crate::mesh_extent(mesh, a.axis));
+    let layers = compute(&m.grid, &settings)?;
+    let header = PathHeader::new(a.axis, m.grid.voxel_size(), &tool);
+    write_paths(
+        format_of(a.format, a.out.as_deref()),
+        a.out.as_deref(),
+        &header,
+        &layers,
     )
 }
 
-/// The demo's path.json and path.svg, once pathing exists; a note until then.
+/// The demo's path.json and path.svg: y-sections every 5 voxels, O_t = (0, 0, 1), θ = 89°.
 pub fn demo_paths(grid: &LevelSetGrid, out: &Path) -> CliResult<()> {
-    let _ = (grid, out);
-    println!("paths: skipped (the library has no surface-pathing module yet)");
+    let tool = Tool::new(DVec3::Z, 89.0).map_err(crate::lib)?;
+    let mut settings = PathSettings::new(Axis::Y, LayerPlan::EveryNthPlane(5), tool);
+    settings.extent = Some((-20.0, 20.0));
+    let t = std::time::Instant::now();
+    let layers = compute(grid, &settings)?;
+    let paths: usize = layers.iter().map(|l| l.paths.len()).sum();
+    let points: usize = layers
+        .iter()
+        .flat_map(|l| &l.paths)
+        .map(|p| p.points.len())
+        .sum();
+    let rejected: usize = layers.iter().map(|l| l.rejected.len()).sum();
+    println!(
+        "paths on {} y-sections (every 5 voxels, O_t = 0,0,1, max angle 89 deg) in {:.2} s: {paths} paths, {points} points kept, {rejected} rejected",
+        layers.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let header = PathHeader::new(Axis::Y, grid.voxel_size(), &tool);
+    for (name, format) in [
+        ("path.json", PathFormat::Json),
+        ("path.svg", PathFormat::Svg),
+    ] {
+        let file = out.join(name);
+        write_paths(format, Some(&file), &header, &layers)?;
+        println!("wrote {}", file.display());
+    }
     Ok(())
 }

@@ -131,7 +131,13 @@ fn demo_writes_its_files() {
     ] {
         assert!(text.contains(figure), "missing {figure} in {text}");
     }
-    for f in ["demo.vdb", "slices.json", "slices.svg"] {
+    for f in [
+        "demo.vdb",
+        "slices.json",
+        "slices.svg",
+        "path.json",
+        "path.svg",
+    ] {
         assert!(dir.join(f).is_file(), "{f} missing");
         assert!(!dir.join(format!("{f}.partial")).exists());
     }
@@ -140,6 +146,9 @@ fn demo_writes_its_files() {
     let (layers, rings) = check_slice_json(&v, "z");
     assert_eq!(layers, 60); // 18 mm at 0.3 mm
     assert!(rings >= layers);
+    let p: Value = serde_json::from_slice(&std::fs::read(dir.join("path.json")).unwrap()).unwrap();
+    assert_eq!(p["axis"], "y");
+    assert_eq!(p["layers"].as_array().unwrap().len(), 41); // y = -20..20 every 1 mm
     let svg = std::fs::read_to_string(dir.join("slices.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("class=\"hole\"") && svg.contains("scale-bar"));
     // The .vdb reads back.
@@ -335,4 +344,109 @@ fn bad_inputs_fail_with_one_line() {
     }
     assert!(!out_vdb.exists());
     assert!(!Path::new("/nonexistent-dir/out.json.partial").exists());
+}
+
+#[test]
+fn path_formats() {
+    let dir = scratch("path");
+    let stl = cylinder_stl(&dir);
+    let s = stl.to_str().unwrap();
+    let json = dir.join("p.json");
+    let out = lsg(&[
+        "path",
+        s,
+        "--axis",
+        "y",
+        "--every",
+        "5",
+        "-o",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(
+        keys(&v),
+        BTreeSet::from(["axis", "voxel_size", "tool_axis", "max_angle_deg", "layers"])
+    );
+    assert_eq!(v["axis"], "y");
+    assert_eq!(v["max_angle_deg"], 89.0);
+    assert_eq!(v["tool_axis"], serde_json::json!([0.0, 0.0, 1.0]));
+    let layers = v["layers"].as_array().unwrap();
+    assert!(!layers.is_empty());
+    let cos = 89f64.to_radians().cos();
+    let mut points = 0;
+    for l in layers {
+        assert_eq!(keys(l), BTreeSet::from(["position", "paths"]));
+        for p in l["paths"].as_array().unwrap() {
+            assert_eq!(keys(p), BTreeSet::from(["points", "normals"]));
+            let (pts, nrm) = (
+                p["points"].as_array().unwrap(),
+                p["normals"].as_array().unwrap(),
+            );
+            assert_eq!(pts.len(), nrm.len());
+            for n in nrm {
+                let n: Vec<f64> = n
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                assert!((n[0] * n[0] + n[1] * n[1] + n[2] * n[2] - 1.0).abs() < 1e-6);
+                assert!(n[2] >= cos - 1e-9, "normal {n:?} outside the tool's range");
+            }
+            points += pts.len();
+        }
+    }
+    assert!(points > 0);
+    // CSV to stdout.
+    let out = lsg(&[
+        "path",
+        s,
+        "--format",
+        "csv",
+        "--tool-axis",
+        "0,0,-1",
+        "--max-angle",
+        "30",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,segment,section"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(!rows.is_empty());
+    assert!(
+        rows.iter()
+            .all(|r| r.len() == 8 && r[5] < -0.8 && r[2].abs() < 0.01),
+        "bottom face only"
+    );
+    // SVG by extension.
+    let svg = dir.join("p.svg");
+    let out = lsg(&["path", s, "--simplify", "0.05", "-o", svg.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for class in [
+        "class=\"path\"",
+        "class=\"normals\"",
+        "class=\"rejected\"",
+        "scale-bar",
+        "data-view=\"top\"",
+        "data-view=\"side\"",
+    ] {
+        assert!(text.contains(class), "missing {class}");
+    }
 }
