@@ -6,7 +6,8 @@ use crate::ffi::bridge;
 use crate::{Error, LevelSetGrid, Result};
 
 fn utf8(path: &Path) -> Result<&str> {
-    path.to_str().ok_or_else(|| Error::param("path", format!("{} is not valid UTF-8", path.display())))
+    path.to_str()
+        .ok_or_else(|| Error::param("path", format!("{} is not valid UTF-8", path.display())))
 }
 
 impl LevelSetGrid {
@@ -22,7 +23,10 @@ impl LevelSetGrid {
         })?;
         std::fs::rename(&tmp, path).map_err(|source| {
             let _ = std::fs::remove_file(&tmp);
-            Error::Io { path: path.to_path_buf(), source }
+            Error::Io {
+                path: path.to_path_buf(),
+                source,
+            }
         })
     }
 
@@ -32,12 +36,88 @@ impl LevelSetGrid {
     pub fn read_vdb(path: impl AsRef<Path>, name: Option<&str>) -> Result<Self> {
         let path = path.as_ref();
         // OpenVDB reports a missing file as a generic IoError; check first for a clear message.
-        std::fs::metadata(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let meta = std::fs::metadata(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        // OpenVDB 10 does not check for the end of the stream inside a grid: a truncated file
+        // can make it allocate gigabytes and run for minutes before failing. The grid
+        // descriptors at the start record where each grid ends; check them first.
+        if let Some(end) = grid_end_beyond(path, meta.len()) {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "truncated: a grid ends at byte {end} but the file has {} bytes",
+                    meta.len()
+                ),
+            });
+        }
         Self::wrap(bridge::read_vdb(utf8(path)?, name.unwrap_or(""))).map_err(|e| match e {
-            Error::OpenVdb { kind, message } => {
-                Error::Format { path: path.to_path_buf(), reason: format!("not a readable level set ({kind}: {message})") }
-            }
+            Error::OpenVdb { kind, message } => Error::Format {
+                path: path.to_path_buf(),
+                reason: format!("not a readable level set ({kind}: {message})"),
+            },
             other => other,
         })
     }
+}
+
+/// Reads the header, file metadata and grid descriptors of a .vdb file (OpenVDB file format
+/// 222 and later) and returns the first grid end offset beyond `len`. `None` when every grid
+/// fits, or when the layout is not the one expected (OpenVDB then reports the problem itself).
+fn grid_end_beyond(path: &Path, len: u64) -> Option<u64> {
+    use std::io::{Read, Seek};
+    let mut f = std::io::BufReader::new(std::fs::File::open(path).ok()?);
+    let mut buf = [0u8; 8];
+    let mut read_n = |f: &mut std::io::BufReader<std::fs::File>, n: usize| -> Option<u64> {
+        f.read_exact(&mut buf[..n]).ok()?;
+        let mut b = [0u8; 8];
+        b[..n].copy_from_slice(&buf[..n]);
+        Some(u64::from_le_bytes(b))
+    };
+    let skip = |f: &mut std::io::BufReader<std::fs::File>, n: u64| -> Option<()> {
+        (n <= len).then_some(())?;
+        let copied = std::io::copy(&mut f.by_ref().take(n), &mut std::io::sink()).ok()?;
+        (copied == n).then_some(())
+    };
+    if read_n(&mut f, 8)? != 0x5644_4220 {
+        return None;
+    }
+    let version = read_n(&mut f, 4)?;
+    if !(222..300).contains(&version) {
+        return None;
+    }
+    read_n(&mut f, 4)?; // library major
+    read_n(&mut f, 4)?; // library minor
+    let has_offsets = read_n(&mut f, 1)?;
+    skip(&mut f, 36)?; // UUID
+    let entries = read_n(&mut f, 4)?;
+    for _ in 0..entries {
+        for _ in 0..3 {
+            // name, type name, value: each a u32 length and that many bytes
+            let n = read_n(&mut f, 4)?;
+            skip(&mut f, n)?;
+        }
+    }
+    if has_offsets == 0 {
+        return None;
+    }
+    let grids = read_n(&mut f, 4)?;
+    for _ in 0..grids {
+        for _ in 0..3 {
+            // unique name, grid type, instance parent
+            let n = read_n(&mut f, 4)?;
+            skip(&mut f, n)?;
+        }
+        read_n(&mut f, 8)?; // grid position
+        read_n(&mut f, 8)?; // block position
+        let end = read_n(&mut f, 8)?;
+        if end > len {
+            return Some(end);
+        }
+        // The next descriptor follows this grid's end.
+        let here = f.stream_position().ok()?;
+        skip(&mut f, end.checked_sub(here)?)?;
+    }
+    None
 }

@@ -385,14 +385,19 @@ fn corrupt_vdb_is_a_format_error() {
         .unwrap();
     LevelSetGrid::read_vdb(&good, None).unwrap();
     let bytes = std::fs::read(&good).unwrap();
-    // Cut inside the header and inside the first grid's metadata and transform. (A cut deep
-    // inside the tree, e.g. at half the file, can make OpenVDB 10 run for minutes and use
-    // gigabytes before it fails, so it is not exercised here.)
-    for keep in [600, 200, 10] {
+    // Cut inside the tree (OpenVDB alone would then run for minutes and allocate gigabytes),
+    // inside the first grid's metadata and transform, and inside the header.
+    for keep in [bytes.len() - 1, bytes.len() / 2, 600, 200, 10] {
         let path = file("vdb-corrupt", "truncated.vdb", &bytes[..keep]);
         let e = LevelSetGrid::read_vdb(&path, None).unwrap_err();
         assert!(matches!(e, Error::Format { .. }), "{keep} bytes: {e:?}");
         assert!(e.to_string().contains("truncated.vdb"), "{e}");
+        if keep > 600 {
+            assert!(
+                e.to_string().contains("truncated: a grid ends at byte"),
+                "{e}"
+            );
+        }
     }
 }
 
