@@ -34,14 +34,19 @@ fn openvdb_version(include: &Path) -> Option<(u32, u32)> {
 
 fn find_openvdb() -> (PathBuf, Option<PathBuf>) {
     let root = env_path("OPENVDB_ROOT");
-    let include = env_path("OPENVDB_INCLUDE_DIR").or_else(|| root.as_ref().map(|r| r.join("include")));
+    let include =
+        env_path("OPENVDB_INCLUDE_DIR").or_else(|| root.as_ref().map(|r| r.join("include")));
     let lib = env_path("OPENVDB_LIB_DIR").or_else(|| root.as_ref().map(|r| r.join("lib")));
     let candidates: Vec<PathBuf> = match include {
         Some(dir) => vec![dir],
-        None => ["/usr/include", "/usr/local/include", "/opt/homebrew/include"]
-            .iter()
-            .map(PathBuf::from)
-            .collect(),
+        None => [
+            "/usr/include",
+            "/usr/local/include",
+            "/opt/homebrew/include",
+        ]
+        .iter()
+        .map(PathBuf::from)
+        .collect(),
     };
     for dir in candidates {
         if let Some((major, minor)) = openvdb_version(&dir) {

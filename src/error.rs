@@ -71,9 +71,6 @@ pub enum Error {
         /// What is malformed (with the line for text formats).
         reason: String,
     },
-
-
-
 }
 
 fn file_suffix(file: &Option<String>) -> String {
@@ -92,13 +89,22 @@ impl Error {
             Some((kind, message))
                 if !kind.is_empty() && kind.chars().all(|c| c.is_ascii_alphanumeric()) =>
             {
-                Error::OpenVdb { kind: kind.to_string(), message: message.to_string() }
+                Error::OpenVdb {
+                    kind: kind.to_string(),
+                    message: message.to_string(),
+                }
             }
-            _ => Error::OpenVdb { kind: "Exception".to_string(), message: what.to_string() },
+            _ => Error::OpenVdb {
+                kind: "Exception".to_string(),
+                message: what.to_string(),
+            },
         }
     }
 
     pub(crate) fn param(name: &'static str, reason: impl Into<String>) -> Self {
-        Error::InvalidParameter { name, reason: reason.into() }
+        Error::InvalidParameter {
+            name,
+            reason: reason.into(),
+        }
     }
 }

@@ -11,8 +11,16 @@ type Parsed = (Vec<Vec3>, Vec<[u32; 3]>);
 /// Parses ASCII STL (`solid … facet normal … outer loop, 3 × vertex, endloop, endfacet …
 /// endsolid`). Accepts CRLF, exponents and a missing final newline. Errors are `(line, message)`.
 pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, (usize, String)> {
-    let text = std::str::from_utf8(bytes).map_err(|e| (line_of(bytes, e.valid_up_to()), "not UTF-8 text".to_string()))?;
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.split_whitespace().collect::<Vec<_>>()))
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        (
+            line_of(bytes, e.valid_up_to()),
+            "not UTF-8 text".to_string(),
+        )
+    })?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.split_whitespace().collect::<Vec<_>>()))
         .filter(|(_, t)| !t.is_empty());
     match lines.next() {
         Some((_, t)) if t[0] == "solid" => {}
@@ -31,18 +39,28 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, (usize, String)> {
         match t[0] {
             "endsolid" => break,
             "facet" => {}
-            other => return Err((n, format!("expected `facet` or `endsolid`, found `{other}`"))),
+            other => {
+                return Err((
+                    n,
+                    format!("expected `facet` or `endsolid`, found `{other}`"),
+                ))
+            }
         }
         expect(&mut lines, &["outer", "loop"], &mut last)?;
         let base = vertices.len() as u32;
         for _ in 0..3 {
             let (n, t) = expect(&mut lines, &["vertex"], &mut last)?;
             if t.len() != 4 {
-                return Err((n, format!("`vertex` needs 3 coordinates, found {}", t.len() - 1)));
+                return Err((
+                    n,
+                    format!("`vertex` needs 3 coordinates, found {}", t.len() - 1),
+                ));
             }
             let mut p = [0f32; 3];
             for (c, s) in p.iter_mut().zip(&t[1..]) {
-                *c = s.parse().map_err(|_| (n, format!("`{s}` is not a number")))?;
+                *c = s
+                    .parse()
+                    .map_err(|_| (n, format!("`{s}` is not a number")))?;
             }
             vertices.push(Vec3::from(p));
         }
@@ -78,9 +96,16 @@ pub(crate) fn locate_obj_error(text: &str) -> Option<(usize, String)> {
                         Ok(k) if k > 0 && k <= count => {}
                         Ok(k) if k < 0 && -k <= count => {}
                         Ok(k) => {
-                            return Some((i + 1, format!("face index {k} out of range (1..={count} vertices so far)")))
+                            return Some((
+                                i + 1,
+                                format!(
+                                    "face index {k} out of range (1..={count} vertices so far)"
+                                ),
+                            ))
                         }
-                        Err(_) => return Some((i + 1, format!("face index `{idx}` is not a number"))),
+                        Err(_) => {
+                            return Some((i + 1, format!("face index `{idx}` is not a number")))
+                        }
                     }
                 }
             }
@@ -101,7 +126,13 @@ fn expect<'t>(
             *last = n;
             Ok((n, t))
         }
-        Some((n, t)) => Err((n, format!("expected `{}`, found `{}`", what.join(" "), t.join(" ")))),
-        None => Err((*last, format!("unexpected end of file, expected `{}`", what.join(" ")))),
+        Some((n, t)) => Err((
+            n,
+            format!("expected `{}`, found `{}`", what.join(" "), t.join(" ")),
+        )),
+        None => Err((
+            *last,
+            format!("unexpected end of file, expected `{}`", what.join(" ")),
+        )),
     }
 }

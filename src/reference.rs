@@ -6,7 +6,11 @@ use crate::{LevelSetGrid, Result, TriangleMesh};
 
 /// `openvdb::tools::meshToLevelSet<FloatGrid>(transform(h), points, triangles, half_width)`,
 /// exactly as a C++ user would call it (points and triangles copied into std::vectors).
-pub fn mesh_to_level_set(mesh: &TriangleMesh, voxel_size: f64, half_width: f32) -> Result<LevelSetGrid> {
+pub fn mesh_to_level_set(
+    mesh: &TriangleMesh,
+    voxel_size: f64,
+    half_width: f32,
+) -> Result<LevelSetGrid> {
     LevelSetGrid::wrap(bridge::reference_mesh_to_level_set(
         bytemuck::cast_slice(mesh.vertices()),
         bytemuck::cast_slice(mesh.triangles()),

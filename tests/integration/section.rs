@@ -4,8 +4,14 @@ use glam::DVec3;
 use levelset_grid::{Axis, CrossSection, LevelSetGrid};
 
 fn radius_errors(rings: &[levelset_grid::Contour], r: f64) -> (f64, f64) {
-    let d: Vec<f64> = rings.iter().flat_map(|c| c.points.iter().map(|p| (p.length() - r).abs())).collect();
-    (d.iter().sum::<f64>() / d.len() as f64, d.iter().cloned().fold(0.0, f64::max))
+    let d: Vec<f64> = rings
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| (p.length() - r).abs()))
+        .collect();
+    (
+        d.iter().sum::<f64>() / d.len() as f64,
+        d.iter().cloned().fold(0.0, f64::max),
+    )
 }
 
 #[test]
@@ -24,13 +30,20 @@ fn sphere_sections_have_exact_radius_area_and_winding() {
         let (mean, max) = radius_errors(&rings, rz);
         let area = -rings[0].signed_area();
         let exact = std::f64::consts::PI * rz * rz;
-        assert!((area - exact).abs() < 1e-3 * exact, "z = {z}: area {area} vs {exact}");
+        assert!(
+            (area - exact).abs() < 1e-3 * exact,
+            "z = {z}: area {area} vs {exact}"
+        );
         mean_all += mean;
         max_all = max_all.max(max);
         n += 1;
     }
     mean_all /= n as f64;
-    eprintln!("sphere R=10 h=0.2: mean radius error {:.5} h, max {:.5} h", mean_all / h, max_all / h);
+    eprintln!(
+        "sphere R=10 h=0.2: mean radius error {:.5} h, max {:.5} h",
+        mean_all / h,
+        max_all / h
+    );
     assert!(mean_all <= 0.01 * h && max_all <= 0.05 * h);
 }
 
@@ -41,7 +54,9 @@ fn canonical(rings: Vec<levelset_grid::Contour>) -> Vec<Vec<(f64, f64)>> {
         .into_iter()
         .map(|r| {
             let p: Vec<(f64, f64)> = r.points.iter().map(|p| (p.x, p.y)).collect();
-            let start = (0..p.len()).min_by(|&a, &b| p[a].partial_cmp(&p[b]).unwrap()).unwrap();
+            let start = (0..p.len())
+                .min_by(|&a, &b| p[a].partial_cmp(&p[b]).unwrap())
+                .unwrap();
             p[start..].iter().chain(&p[..start]).copied().collect()
         })
         .collect();
@@ -54,10 +69,21 @@ fn sparse_and_dense_routes_give_identical_rings() {
     let g = LevelSetGrid::demo_part(0.2).unwrap();
     for axis in [Axis::X, Axis::Y, Axis::Z] {
         for k in [-100, -50, -7, 0, 3, 20, 40, 60, 89, 140] {
-            let sparse = CrossSection::new(&g, axis, k as f64 * 0.2).unwrap().contours(0.0).unwrap();
-            let dense = CrossSection::dense_via_clip(&g, axis, k).unwrap().contours(0.0).unwrap();
+            let sparse = CrossSection::new(&g, axis, k as f64 * 0.2)
+                .unwrap()
+                .contours(0.0)
+                .unwrap();
+            let dense = CrossSection::dense_via_clip(&g, axis, k)
+                .unwrap()
+                .contours(0.0)
+                .unwrap();
             let (s, d) = (canonical(sparse), canonical(dense));
-            assert!(s == d, "axis {axis:?} plane {k}: sparse {} rings, dense {} rings", s.len(), d.len());
+            assert!(
+                s == d,
+                "axis {axis:?} plane {k}: sparse {} rings, dense {} rings",
+                s.len(),
+                d.len()
+            );
         }
     }
 }

@@ -9,10 +9,27 @@ use crate::validity::check_layer;
 #[test]
 fn box_with_through_hole_has_one_outer_and_one_hole_per_layer() {
     let h = 0.2;
-    let b = LevelSetGrid::cuboid(DVec3::new(-5.0, -5.0, 0.0), DVec3::new(5.0, 5.0, 6.0), h, 3.0).unwrap();
-    let hole = LevelSetGrid::cuboid(DVec3::new(-2.0, -2.0, -1.0), DVec3::new(2.0, 2.0, 7.0), h, 3.0).unwrap();
+    let b = LevelSetGrid::cuboid(
+        DVec3::new(-5.0, -5.0, 0.0),
+        DVec3::new(5.0, 5.0, 6.0),
+        h,
+        3.0,
+    )
+    .unwrap();
+    let hole = LevelSetGrid::cuboid(
+        DVec3::new(-2.0, -2.0, -1.0),
+        DVec3::new(2.0, 2.0, 7.0),
+        h,
+        3.0,
+    )
+    .unwrap();
     let part = b.difference(&hole).unwrap();
-    let layers = part.slice(&SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(0.3)), None).unwrap();
+    let layers = part
+        .slice(
+            &SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(0.3)),
+            None,
+        )
+        .unwrap();
     assert_eq!(layers.len(), 20);
     for l in &layers {
         let polys = l.polygons();
@@ -20,7 +37,11 @@ fn box_with_through_hole_has_one_outer_and_one_hole_per_layer() {
         assert!(polys[0].outer.is_clockwise());
         assert_eq!(polys[0].holes.len(), 1);
         assert!(!polys[0].holes[0].is_clockwise());
-        assert!((polys[0].area() - 84.0).abs() < 0.05, "area {}", polys[0].area());
+        assert!(
+            (polys[0].area() - 84.0).abs() < 0.05,
+            "area {}",
+            polys[0].area()
+        );
         check_layer(&l.contours, h).unwrap();
     }
 }
@@ -35,10 +56,18 @@ fn sphere_inside_hollow_sphere_nests_three_deep() {
     for axis in [Axis::X, Axis::Y, Axis::Z] {
         let layer = &part.slice_at(axis, &[0.1], 0.0, None).unwrap()[0];
         check_layer(&layer.contours, h).unwrap();
-        let mut rings: Vec<_> = layer.contours.iter().map(|r| (-r.signed_area(), r.is_clockwise())).collect();
+        let mut rings: Vec<_> = layer
+            .contours
+            .iter()
+            .map(|r| (-r.signed_area(), r.is_clockwise()))
+            .collect();
         rings.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
         // Largest first: shell outside (CW), cavity (CCW), core (CW).
-        assert_eq!(rings.iter().map(|r| r.1).collect::<Vec<_>>(), [true, false, true], "{axis:?}");
+        assert_eq!(
+            rings.iter().map(|r| r.1).collect::<Vec<_>>(),
+            [true, false, true],
+            "{axis:?}"
+        );
         let polys = layer.polygons();
         assert_eq!(polys.len(), 2);
         assert_eq!(polys.iter().map(|p| p.holes.len()).sum::<usize>(), 1);
@@ -50,7 +79,11 @@ fn inner_levels_give_offset_contours_and_out_of_band_levels_fail() {
     let h = 0.2;
     let g = LevelSetGrid::sphere(DVec3::ZERO, 10.0, h, 3.0).unwrap();
     let layer = &g.slice_at(Axis::Z, &[0.0], -0.4, None).unwrap()[0];
-    let r: Vec<f64> = layer.contours[0].points.iter().map(|p| p.length()).collect();
+    let r: Vec<f64> = layer.contours[0]
+        .points
+        .iter()
+        .map(|p| p.length())
+        .collect();
     let mean = r.iter().sum::<f64>() / r.len() as f64;
     assert!((mean - 9.6).abs() < 0.01 * h, "mean radius {mean}");
     let err = g.slice_at(Axis::Z, &[0.0], -0.7, None).unwrap_err();
@@ -90,12 +123,16 @@ fn every_model_slices_validly_along_every_axis() {
             let a = axis.index();
             let extent = Some((f64::from(lo[a]), f64::from(hi[a])));
             for plan in [LayerPlan::EveryNthPlane(1), LayerPlan::LayerHeight(0.3)] {
-                let s = SliceSettings { extent, ..SliceSettings::new(axis, plan.clone()) };
+                let s = SliceSettings {
+                    extent,
+                    ..SliceSettings::new(axis, plan.clone())
+                };
                 let layers = grid.slice(&s, None).unwrap();
                 let rings: usize = layers.iter().map(|l| l.contours.len()).sum();
                 for l in &layers {
-                    check_layer(&l.contours, h)
-                        .unwrap_or_else(|e| panic!("{} {axis:?} {plan:?} at {}: {e}", m.file, l.position));
+                    check_layer(&l.contours, h).unwrap_or_else(|e| {
+                        panic!("{} {axis:?} {plan:?} at {}: {e}", m.file, l.position)
+                    });
                 }
                 summary.push(format!("{}:{}L/{}R", axis.name(), layers.len(), rings));
             }

@@ -16,8 +16,15 @@ fn on_segment(a: DVec2, b: DVec2, p: DVec2) -> bool {
 
 /// Whether segments ab and cd share any point.
 fn segments_meet(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
-    let (d1, d2, d3, d4) = (orient(c, d, a), orient(c, d, b), orient(a, b, c), orient(a, b, d));
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+    let (d1, d2, d3, d4) = (
+        orient(c, d, a),
+        orient(c, d, b),
+        orient(a, b, c),
+        orient(a, b, d),
+    );
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
+        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+    {
         return true;
     }
     (d1 == 0.0 && on_segment(c, d, a))
@@ -52,10 +59,15 @@ pub fn check_layer(rings: &[Contour], h: f64) -> Result<(), String> {
         for i in 0..n {
             let (a, b) = (ring.points[i], ring.points[(i + 1) % n]);
             if !(a.is_finite() && b.is_finite()) || a == b {
-                return Err(format!("ring {r} point {i}: zero-length or non-finite edge {a} {b}"));
+                return Err(format!(
+                    "ring {r} point {i}: zero-length or non-finite edge {a} {b}"
+                ));
             }
             let m = (a + b) * 0.5 / h;
-            buckets.entry((m.x.floor() as i64, m.y.floor() as i64)).or_default().push((r, i));
+            buckets
+                .entry((m.x.floor() as i64, m.y.floor() as i64))
+                .or_default()
+                .push((r, i));
         }
     }
     let seg = |(r, i): (usize, usize)| {
@@ -65,7 +77,9 @@ pub fn check_layer(rings: &[Contour], h: f64) -> Result<(), String> {
     for (&(bx, by), list) in &buckets {
         for dx in -1..=1 {
             for dy in -1..=1 {
-                let Some(other) = buckets.get(&(bx + dx, by + dy)) else { continue };
+                let Some(other) = buckets.get(&(bx + dx, by + dy)) else {
+                    continue;
+                };
                 for &s in list {
                     for &t in other {
                         if s >= t {
@@ -82,7 +96,10 @@ pub fn check_layer(rings: &[Contour], h: f64) -> Result<(), String> {
                                 return Err(format!("ring {} folds back at point {}", s.0, t.1));
                             }
                         } else if segments_meet(a, b, c, d) {
-                            return Err(format!("ring {} edge {} meets ring {} edge {}", s.0, s.1, t.0, t.1));
+                            return Err(format!(
+                                "ring {} edge {} meets ring {} edge {}",
+                                s.0, s.1, t.0, t.1
+                            ));
                         }
                     }
                 }
@@ -99,7 +116,9 @@ pub fn check_layer(rings: &[Contour], h: f64) -> Result<(), String> {
             .filter(|&(o, other)| o != r && boxes[o].contains_point(p) && contains(other, p))
             .count();
         if ring.is_clockwise() != (depth % 2 == 0) {
-            return Err(format!("ring {r} at nesting depth {depth} is wound the wrong way"));
+            return Err(format!(
+                "ring {r} at nesting depth {depth} is wound the wrong way"
+            ));
         }
     }
     Ok(())
