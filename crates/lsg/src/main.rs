@@ -280,10 +280,10 @@ fn emit(
             let stdout = std::io::stdout();
             let mut lock = stdout.lock();
             write(&mut lock).map_err(|e| match e {
-                levelset_grid::Error::Io { source, .. } => format!("writing to stdout: {source}"),
+                levelset_grid::Error::Io { source, .. } => stdout_error(&source),
                 other => other.to_string(),
             })?;
-            lock.flush().map_err(|e| format!("writing to stdout: {e}"))
+            lock.flush().map_err(|e| stdout_error(&e))
         }
     }
 }
@@ -352,9 +352,24 @@ fn grid_figures(grid: &LevelSetGrid) -> Vec<(&'static str, String)> {
     v
 }
 
+/// The message for a failed write to stdout; empty (exit quietly) when the reader went away,
+/// as in `lsg slice part.stl | head`.
+fn stdout_error(e: &std::io::Error) -> String {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        String::new()
+    } else {
+        format!("writing to stdout: {e}")
+    }
+}
+
 fn fmt_g(x: f64) -> String {
-    let s = format!("{x:.4}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
+    let s = format!("{:.4}", x + 0.0);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
 }
 
 fn fmt3(p: [f64; 3]) -> String {
@@ -589,6 +604,7 @@ fn main() -> ExitCode {
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(msg) if msg.is_empty() => ExitCode::FAILURE,
         Err(msg) => {
             let one_line = msg.replace('\n', " ");
             eprintln!("lsg: error: {one_line}");
