@@ -431,8 +431,10 @@ impl LevelSetGrid {
     /// use glam::DVec3;
     /// let g = LevelSetGrid::sphere(DVec3::ZERO, 3.0, 0.2, 3.0)?;
     /// let tool = Tool::new(DVec3::Z, 89.0)?;
-    /// let layers = g.surface_paths(&PathSettings::new(Axis::Y, LayerPlan::EveryNthPlane(5), tool), None)?;
-    /// assert_eq!(layers.len(), 5); // y = -2, -1, 0, 1, 2
+    /// let mut settings = PathSettings::new(Axis::Y, LayerPlan::EveryNthPlane(5), tool);
+    /// (settings.from, settings.to) = (Some(-2.5), Some(2.5));
+    /// let layers = g.surface_paths(&settings, None)?;
+    /// assert_eq!(layers.len(), 5); // y = -2, -1, 0, 1, 2 (every 5 voxels)
     /// for l in &layers {
     ///     assert_eq!(l.paths.len(), 1); // the upper half of each circle
     ///     assert!(l.paths[0].normals.iter().all(|n| n.z >= 89f64.to_radians().cos()));
