@@ -78,6 +78,10 @@ fn bench(c: &mut Criterion) {
         g.bench_function("surface_paths", |b| {
             b.iter(|| black_box(grid.surface_paths(&settings, None).unwrap()))
         });
+        // Part of surface_paths: the section positions (the part's extent from the grid).
+        g.bench_function("layer_positions", |b| {
+            b.iter(|| black_box(grid.layer_positions(&settings.slice_settings()).unwrap()))
+        });
         g.bench_function("slice_at", |b| {
             b.iter(|| black_box(grid.slice_at(Axis::Y, &positions, 0.0, None).unwrap()))
         });
