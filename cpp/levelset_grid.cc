@@ -112,8 +112,9 @@ void check_same_transform(const FloatGrid &a, const FloatGrid &b) {
 int axis_u(int a) { return (a + 1) % 3; }
 int axis_v(int a) { return (a + 2) % 3; }
 
-// Visits every leaf of `node` whose extent along `axis` contains index plane k, descending
-// only into the children in that plane: the cost grows with the nodes the plane cuts.
+// Calls f(leaf, origin) for every leaf of `node` whose extent along `axis` contains index
+// plane k, descending only into the children in that plane: the cost grows with the nodes the
+// plane cuts.
 template <typename NodeT, typename F>
 void visit_plane_leaves(const NodeT &node, int axis, int k, F &f) {
     using ChildT = typename NodeT::ChildNodeType;
@@ -130,7 +131,7 @@ void visit_plane_leaves(const NodeT &node, int axis, int k, F &f) {
             if (!node.isChildMaskOn(n)) continue;
             const ChildT *child = node.getTable()[n].getChild();
             if constexpr (std::is_same_v<ChildT, LeafT>) {
-                f(*child);
+                f(*child, c);  // the origin, known here without touching the leaf's memory
             } else {
                 visit_plane_leaves(*child, axis, k, f);
             }
@@ -301,22 +302,54 @@ void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<doub
     });
 }
 
+namespace {
+// The 4x4x4 voxels from `lo`: straight from the leaf buffer when one leaf holds them all (the
+// common case), through the accessor otherwise.
+template <typename Acc>
+void read_block(Acc &acc, const Coord &lo, float (&b)[4][4][4]) {
+    const Coord hi = lo + Coord(3);
+    if ((lo[0] & ~7) == (hi[0] & ~7) && (lo[1] & ~7) == (hi[1] & ~7) && (lo[2] & ~7) == (hi[2] & ~7)) {
+        if (const LeafT *leaf = acc.probeConstLeaf(lo)) {
+            const float *data = leaf->buffer().data();
+            const openvdb::Index o = LeafT::coordToOffset(lo);
+            for (int i = 0; i < 4; ++i)
+                for (int j = 0; j < 4; ++j)
+                    for (int k = 0; k < 4; ++k) b[i][j][k] = data[o + 64 * i + 8 * j + k];
+            return;
+        }
+    }
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            for (int k = 0; k < 4; ++k) b[i][j][k] = acc.getValue(lo + Coord(i, j, k));
+}
+
+// Trilinear interpolation in the cell of `b` at (i, j, k) with fractions f.
+double trilinear(const float (&b)[4][4][4], int i, int j, int k, const Vec3d &f) {
+    const auto lerp = [](double a, double c, double t) { return a + (c - a) * t; };
+    const double x00 = lerp(b[i][j][k], b[i + 1][j][k], f[0]);
+    const double x10 = lerp(b[i][j + 1][k], b[i + 1][j + 1][k], f[0]);
+    const double x01 = lerp(b[i][j][k + 1], b[i + 1][j][k + 1], f[0]);
+    const double x11 = lerp(b[i][j + 1][k + 1], b[i + 1][j + 1][k + 1], f[0]);
+    return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+}
+}  // namespace
+
 void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
     require(xyz.size() == out.size() && xyz.size() % 3 == 0, "gradient sizes");
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     const double inv2h = 0.5 / x.voxelSize()[0];
-    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t i) {
-        // Central differences of trilinear samples one voxel apart, at the point itself.
-        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-        for (int d = 0; d < 3; ++d) {
-            Vec3d e(0.0);
-            e[d] = 1.0;
-            float hi, lo;
-            openvdb::tools::BoxSampler::sample(acc, p + e, hi);
-            openvdb::tools::BoxSampler::sample(acc, p - e, lo);
-            out[3 * i + d] = (double(hi) - double(lo)) * inv2h;
-        }
+    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t n) {
+        // Central differences of trilinear samples one voxel apart, at the point itself. The
+        // six samples use the 4x4x4 voxels around the point's cell, read once.
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
+        const Coord c = Coord::floor(p);
+        const Vec3d f = p - c.asVec3d();
+        float b[4][4][4];
+        read_block(acc, c - Coord(1), b);
+        out[3 * n + 0] = (trilinear(b, 2, 1, 1, f) - trilinear(b, 0, 1, 1, f)) * inv2h;
+        out[3 * n + 1] = (trilinear(b, 1, 2, 1, f) - trilinear(b, 1, 0, 1, f)) * inv2h;
+        out[3 * n + 2] = (trilinear(b, 1, 1, 2, f) - trilinear(b, 1, 1, 0, f)) * inv2h;
     });
 }
 
@@ -352,8 +385,7 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
     std::vector<std::array<const LeafT *, 2>> leaves;
     std::vector<std::pair<int32_t, int32_t>> keys;
     for (int p = 0; p < (same_slab ? 1 : 2); ++p) {
-        auto on_leaf = [&](const LeafT &leaf) {
-            const Coord o = leaf.origin();
+        auto on_leaf = [&](const LeafT &leaf, const Coord &o) {
             const int32_t tu = o[u] >> 3, tv = o[v] >> 3;
             if (same_slab) {
                 keys.emplace_back(tu, tv);
@@ -382,38 +414,91 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
     const auto mix = [&](float lo, float hi) {
         return planes == 1 ? lo : float((1.0 - t) * double(lo) + t * double(hi));
     };
-    out->split = keys.size();
-    ints.reserve(6 * keys.size());
-    floats.resize(64 * keys.size());
     // Local strides of u and v inside a leaf (offset = x*64 + y*8 + z).
     const int stride[3] = {64, 8, 1};
-    float vals[2][64];
-    for (size_t n = 0; n < keys.size(); ++n) {
-        ints.push_back(keys[n].first);
-        ints.push_back(keys[n].second);
-        for (int p = 0; p < planes; ++p) {
-            const LeafT *leaf = leaves[n][p];
-            if (leaf) {
-                const float *data = leaf->buffer().data();
-                const int base = ((k + p) & 7) * stride[a];
-                for (int j = 0; j < 8; ++j)
-                    for (int i = 0; i < 8; ++i)
-                        vals[p][i + 8 * j] = data[base + i * stride[u] + j * stride[v]];
-            } else {
-                Coord c;
-                c[a] = k + p;
-                for (int j = 0; j < 8; ++j) {
-                    c[v] = keys[n].second * 8 + j;
-                    for (int i = 0; i < 8; ++i) {
-                        c[u] = keys[n].first * 8 + i;
-                        vals[p][i + 8 * j] = acc.getValue(c);
+    // Leaf slices with no active voxel hold one signed background value: they become constant
+    // tiles after one read, instead of 64 reads scattered over up to 32 cache lines (a plane
+    // through a thin plate cuts leaves all over its area, nearly all inactive in the plane).
+    const auto slice_inactive = [&](const LeafT &leaf, int local) {
+        const auto &mask = leaf.getValueMask();
+        const auto w = [&](int n) { return mask.template getWord<uint64_t>(n); };
+        static constexpr uint64_t zbits = 0x0101010101010101ull;
+        switch (a) {
+            case 0: return w(local) == 0;
+            case 1: {
+                uint64_t any = 0;
+                for (int x = 0; x < 8; ++x) any |= w(x) & (0xFFull << (8 * local));
+                return any == 0;
+            }
+            default: {
+                uint64_t any = 0;
+                for (int x = 0; x < 8; ++x) any |= w(x) & (zbits << local);
+                return any == 0;
+            }
+        }
+    };
+    // Two parallel passes over the tiles (a plane through a large part cuts tens of thousands
+    // of leaves): classify each as flat (one value) or dense, then copy the dense ones to their
+    // place, so the output order stays that of the traversal.
+    const size_t nk = keys.size();
+    std::vector<char> is_dense(nk, 0);
+    std::vector<float> flat_value(nk, 0.0f);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 512), [&](const tbb::blocked_range<size_t> &r) {
+        for (size_t n = r.begin(); n < r.end(); ++n) {
+            float first[2] = {0.0f, 0.0f};
+            bool flat = true;
+            for (int p = 0; p < planes && flat; ++p) {
+                const LeafT *leaf = leaves[n][p];
+                const int local = (k + p) & 7;
+                flat = leaf && slice_inactive(*leaf, local);
+                if (flat) first[p] = leaf->buffer().data()[local * stride[a]];
+            }
+            is_dense[n] = !flat;
+            flat_value[n] = mix(first[0], first[planes - 1]);
+        }
+    });
+    std::vector<size_t> slot(nk);
+    size_t dense_count = 0;
+    for (size_t n = 0; n < nk; ++n) slot[n] = is_dense[n] ? dense_count++ : 0;
+    out->split = dense_count;
+    ints.resize(2 * nk);
+    floats.resize(64 * dense_count + (nk - dense_count));
+    size_t flat_at = dense_count;
+    for (size_t n = 0; n < nk; ++n) {
+        const size_t at = is_dense[n] ? slot[n] : flat_at++;
+        ints[2 * at] = keys[n].first;
+        ints[2 * at + 1] = keys[n].second;
+        if (!is_dense[n]) floats[64 * dense_count + (at - dense_count)] = flat_value[n];
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 256), [&](const tbb::blocked_range<size_t> &r) {
+        auto acc = grid.getConstAccessor();
+        float vals[2][64];
+        for (size_t n = r.begin(); n < r.end(); ++n) {
+            if (!is_dense[n]) continue;
+            for (int p = 0; p < planes; ++p) {
+                const LeafT *leaf = leaves[n][p];
+                if (leaf) {
+                    const float *data = leaf->buffer().data();
+                    const int base = ((k + p) & 7) * stride[a];
+                    for (int j = 0; j < 8; ++j)
+                        for (int i = 0; i < 8; ++i)
+                            vals[p][i + 8 * j] = data[base + i * stride[u] + j * stride[v]];
+                } else {
+                    Coord c;
+                    c[a] = k + p;
+                    for (int j = 0; j < 8; ++j) {
+                        c[v] = keys[n].second * 8 + j;
+                        for (int i = 0; i < 8; ++i) {
+                            c[u] = keys[n].first * 8 + i;
+                            vals[p][i + 8 * j] = acc.getValue(c);
+                        }
                     }
                 }
             }
+            float *dst = floats.data() + 64 * slot[n];
+            for (int q = 0; q < 64; ++q) dst[q] = mix(vals[0][q], vals[planes - 1][q]);
         }
-        float *dst = floats.data() + 64 * n;
-        for (int q = 0; q < 64; ++q) dst[q] = mix(vals[0][q], vals[planes - 1][q]);
-    }
+    });
     if (keys.empty()) return out;
     // Regions next to the band tiles hold one constant each (an inactive tile or the background,
     // signed): read it once per neighbouring 8x8 block so cells across tile borders see the sign.
@@ -430,6 +515,7 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
     };
     for (const auto &[tu, tv] : keys) at(tu, tv) = 1;
     for (size_t n = 0; n < keys.size(); ++n) {
+        if (!is_dense[n]) continue;  // borders of constant tiles with absent ones are no borders
         for (int dv = -1; dv <= 1; ++dv) {
             for (int du = -1; du <= 1; ++du) {
                 const int32_t tu = keys[n].first + du, tv = keys[n].second + dv;

@@ -37,7 +37,7 @@ pub use error::{Error, Result};
 pub use grid::{BuildSettings, IndexBox, LevelSetGrid, DEFAULT_HALF_WIDTH, DEFAULT_MEMORY_LIMIT};
 pub use levelset_contour;
 pub use levelset_contour::{DVec2, Polygon, Ring};
-pub use mesh::TriangleMesh;
+pub use mesh::{TriangleMesh, WELD_TOLERANCE};
 pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_WIDTH};
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings};

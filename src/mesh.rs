@@ -8,10 +8,14 @@ use glam::Vec3;
 
 use crate::{Error, Result};
 
+/// Vertices closer than this fraction of the mesh's largest extent are welded into one.
+pub const WELD_TOLERANCE: f64 = 1e-6;
+
 /// An indexed triangle mesh in world units (the file's units times any scale applied).
 ///
-/// Vertices are welded: bit-identical positions share one index, so [`TriangleMesh::is_closed`]
-/// sees the mesh's real connectivity even for STL files, which repeat every vertex.
+/// Vertices are welded: positions within [`WELD_TOLERANCE`] of the extent share one index,
+/// so [`TriangleMesh::is_closed`] sees the mesh's real connectivity even for STL files, which
+/// repeat every vertex.
 ///
 /// ```
 /// use levelset_grid::TriangleMesh;
@@ -77,22 +81,49 @@ impl TriangleMesh {
         Ok(mesh)
     }
 
-    /// Merges bit-identical positions (after mapping -0.0 to 0.0).
+    /// Merges vertices that lie within [`WELD_TOLERANCE`] × the mesh's extent of an earlier
+    /// one (per coordinate) into that one. Exporters write shared corners with float noise, so
+    /// bit-identical matching alone leaves real edges unshared (featuretype.stl: 2,010 exact
+    /// positions, 1,722 welded ones).
     fn welded(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Self {
-        let mut index: HashMap<[u32; 3], u32> = HashMap::with_capacity(vertices.len());
-        let mut out = Vec::with_capacity(vertices.len());
-        let remap: Vec<u32> = vertices
+        let (lo, hi) = vertices
             .iter()
-            .map(|v| {
-                let v = *v + Vec3::ZERO; // -0.0 + 0.0 == +0.0
-                *index
-                    .entry([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
-                    .or_insert_with(|| {
-                        out.push(v);
-                        (out.len() - 1) as u32
-                    })
-            })
-            .collect();
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(*v), hi.max(*v))
+            });
+        let eps = f64::from((hi - lo).max_element()) * WELD_TOLERANCE;
+        let cell = |v: Vec3| {
+            let c = (v.as_dvec3() / eps).floor();
+            [c.x as i64, c.y as i64, c.z as i64]
+        };
+        let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(vertices.len());
+        let mut out: Vec<Vec3> = Vec::with_capacity(vertices.len());
+        let mut remap = Vec::with_capacity(vertices.len());
+        for v in vertices {
+            let c = cell(*v);
+            let near = |w: &Vec3| f64::from((*w - *v).abs().max_element()) <= eps;
+            let found = (eps > 0.0)
+                .then(|| {
+                    (-1..=1)
+                        .flat_map(|dx| {
+                            (-1..=1).flat_map(move |dy| {
+                                (-1..=1).map(move |dz| [c[0] + dx, c[1] + dy, c[2] + dz])
+                            })
+                        })
+                        .filter_map(|k| cells.get(&k))
+                        .flatten()
+                        .copied()
+                        .find(|&i| near(&out[i as usize]))
+                })
+                .flatten();
+            let i = found.unwrap_or_else(|| {
+                out.push(*v + Vec3::ZERO); // -0.0 + 0.0 == +0.0
+                let i = (out.len() - 1) as u32;
+                cells.entry(c).or_default().push(i);
+                i
+            });
+            remap.push(i);
+        }
         let triangles = triangles
             .iter()
             .map(|t| t.map(|i| remap[i as usize]))

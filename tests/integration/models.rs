@@ -69,3 +69,19 @@ fn non_watertight_models_build_with_an_interior_or_fail_cleanly() {
         }
     }
 }
+
+/// Welding finds the shared edges MODELS.md counts: the watertight files are closed, the
+/// others are not.
+#[test]
+fn closedness_matches_models_md() {
+    let Some(dir) = models_dir() else {
+        eprintln!("LSG_MODELS not set: skipping");
+        return;
+    };
+    for m in MODELS {
+        let mesh = load(&dir, m);
+        assert_eq!(mesh.is_closed(), m.watertight, "{}", m.file);
+    }
+    let feature = load(&dir, &MODELS[0]);
+    assert_eq!(feature.vertices().len(), 1722, "featuretype.stl welds to 1,722 vertices");
+}

@@ -87,3 +87,45 @@ fn sparse_and_dense_routes_give_identical_rings() {
         }
     }
 }
+
+/// The same on real parts: planes through every model, along each axis.
+#[test]
+fn sparse_and_dense_routes_agree_on_real_models() {
+    let Some(dir) = crate::common::models_dir() else {
+        eprintln!("LSG_MODELS not set: skipping");
+        return;
+    };
+    for m in crate::common::MODELS.iter().filter(|m| m.watertight) {
+        let g = levelset_grid::LevelSetGrid::from_mesh(
+            &crate::common::load(&dir, m),
+            &levelset_grid::BuildSettings::new(0.2),
+        )
+        .unwrap();
+        let b = g.index_bbox().unwrap();
+        for axis in [Axis::X, Axis::Y, Axis::Z] {
+            let a = axis.index();
+            for q in 1..6 {
+                let k = b.min[a] + (b.max[a] - b.min[a]) * q / 6;
+                let sparse = canonical(
+                    CrossSection::new(&g, axis, k as f64 * 0.2)
+                        .unwrap()
+                        .contours(0.0)
+                        .unwrap(),
+                );
+                let dense = canonical(
+                    CrossSection::dense_via_clip(&g, axis, k)
+                        .unwrap()
+                        .contours(0.0)
+                        .unwrap(),
+                );
+                assert!(
+                    sparse == dense,
+                    "{} {axis:?} plane {k}: {} vs {} rings",
+                    m.file,
+                    sparse.len(),
+                    dense.len()
+                );
+            }
+        }
+    }
+}
