@@ -302,54 +302,24 @@ void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<doub
     });
 }
 
-namespace {
-// The 4x4x4 voxels from `lo`: straight from the leaf buffer when one leaf holds them all (the
-// common case), through the accessor otherwise.
-template <typename Acc>
-void read_block(Acc &acc, const Coord &lo, float (&b)[4][4][4]) {
-    const Coord hi = lo + Coord(3);
-    if ((lo[0] & ~7) == (hi[0] & ~7) && (lo[1] & ~7) == (hi[1] & ~7) && (lo[2] & ~7) == (hi[2] & ~7)) {
-        if (const LeafT *leaf = acc.probeConstLeaf(lo)) {
-            const float *data = leaf->buffer().data();
-            const openvdb::Index o = LeafT::coordToOffset(lo);
-            for (int i = 0; i < 4; ++i)
-                for (int j = 0; j < 4; ++j)
-                    for (int k = 0; k < 4; ++k) b[i][j][k] = data[o + 64 * i + 8 * j + k];
-            return;
-        }
-    }
-    for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j)
-            for (int k = 0; k < 4; ++k) b[i][j][k] = acc.getValue(lo + Coord(i, j, k));
-}
-
-// Trilinear interpolation in the cell of `b` at (i, j, k) with fractions f.
-double trilinear(const float (&b)[4][4][4], int i, int j, int k, const Vec3d &f) {
-    const auto lerp = [](double a, double c, double t) { return a + (c - a) * t; };
-    const double x00 = lerp(b[i][j][k], b[i + 1][j][k], f[0]);
-    const double x10 = lerp(b[i][j + 1][k], b[i + 1][j + 1][k], f[0]);
-    const double x01 = lerp(b[i][j][k + 1], b[i + 1][j][k + 1], f[0]);
-    const double x11 = lerp(b[i][j + 1][k + 1], b[i + 1][j + 1][k + 1], f[0]);
-    return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
-}
-}  // namespace
-
 void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
     require(xyz.size() == out.size() && xyz.size() % 3 == 0, "gradient sizes");
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     const double inv2h = 0.5 / x.voxelSize()[0];
-    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t n) {
-        // Central differences of trilinear samples one voxel apart, at the point itself. The
-        // six samples use the 4x4x4 voxels around the point's cell, read once.
-        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
-        const Coord c = Coord::floor(p);
-        const Vec3d f = p - c.asVec3d();
-        float b[4][4][4];
-        read_block(acc, c - Coord(1), b);
-        out[3 * n + 0] = (trilinear(b, 2, 1, 1, f) - trilinear(b, 0, 1, 1, f)) * inv2h;
-        out[3 * n + 1] = (trilinear(b, 1, 2, 1, f) - trilinear(b, 1, 0, 1, f)) * inv2h;
-        out[3 * n + 2] = (trilinear(b, 1, 1, 2, f) - trilinear(b, 1, 1, 0, f)) * inv2h;
+    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t i) {
+        // Central differences of trilinear samples one voxel apart, at the point itself.
+        // (Reading the 4x4x4 block once instead was measured slower: most blocks straddle
+        // leaves, and the accessor path per voxel costs more than BoxSampler's 8-value probe.)
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+        for (int d = 0; d < 3; ++d) {
+            Vec3d e(0.0);
+            e[d] = 1.0;
+            float hi, lo;
+            openvdb::tools::BoxSampler::sample(acc, p + e, hi);
+            openvdb::tools::BoxSampler::sample(acc, p - e, lo);
+            out[3 * i + d] = (double(hi) - double(lo)) * inv2h;
+        }
     });
 }
 

@@ -83,5 +83,9 @@ fn closedness_matches_models_md() {
         assert_eq!(mesh.is_closed(), m.watertight, "{}", m.file);
     }
     let feature = load(&dir, &MODELS[0]);
-    assert_eq!(feature.vertices().len(), 1722, "featuretype.stl welds to 1,722 vertices");
+    assert_eq!(
+        feature.vertices().len(),
+        1722,
+        "featuretype.stl welds to 1,722 vertices"
+    );
 }
