@@ -753,7 +753,7 @@ pub fn paths_svg(header: &PathHeader, layers: &[PathLayerView<'_>], opts: &SvgOp
         ("top (x, y)", &top, |p| (p.x, p.y)),
         ("side (x, z)", &side, |p| (p.x, p.z)),
     ];
-    let cross = 2.5;
+    let cross = 1.5;
     for (name, view, proj) in views {
         let _ = writeln!(
             svg,
@@ -796,6 +796,15 @@ pub fn paths_svg(header: &PathHeader, layers: &[PathLayerView<'_>], opts: &SvgOp
                     f(-2.0 * cross)
                 );
             }
+            // Rejected points underneath, the kept path on top, so the path stays visible.
+            if !rej.is_empty() {
+                let _ = writeln!(
+                    svg,
+                    "<path class=\"rejected\" d=\"{}\" stroke=\"{}\" stroke-width=\"0.6\" stroke-opacity=\"0.45\" fill=\"none\"/>",
+                    rej.trim_end(),
+                    escape(&opts.hole_color)
+                );
+            }
             if !ticks.is_empty() {
                 let _ = writeln!(
                     svg,
@@ -806,17 +815,9 @@ pub fn paths_svg(header: &PathHeader, layers: &[PathLayerView<'_>], opts: &SvgOp
             if !d.is_empty() {
                 let _ = writeln!(
                     svg,
-                    "<path class=\"path\" d=\"{}\" stroke=\"{}\" stroke-width=\"1\" fill=\"none\"/>",
+                    "<path class=\"path\" d=\"{}\" stroke=\"{}\" stroke-width=\"1.5\" fill=\"none\"/>",
                     d.trim_end(),
                     escape(&opts.outer_color)
-                );
-            }
-            if !rej.is_empty() {
-                let _ = writeln!(
-                    svg,
-                    "<path class=\"rejected\" d=\"{}\" stroke=\"{}\" stroke-width=\"0.8\" fill=\"none\"/>",
-                    rej.trim_end(),
-                    escape(&opts.hole_color)
                 );
             }
             svg.push_str("</g>\n");
@@ -829,7 +830,7 @@ pub fn paths_svg(header: &PathHeader, layers: &[PathLayerView<'_>], opts: &SvgOp
         svg,
         "<text x=\"{}\" y=\"{}\" font-size=\"12\" font-family=\"sans-serif\"><tspan fill=\"{}\">kept path</tspan>, \
          <tspan fill=\"#2ca02c\">normals</tspan>, <tspan fill=\"{}\">rejected (angle &gt; {}°)</tspan>; sections along {}</text>",
-        f(pad + width * 0.4),
+        f(pad + 180.0),
         f(legend_y),
         escape(&opts.outer_color),
         escape(&opts.hole_color),
