@@ -248,10 +248,11 @@ bool index_bbox(const Grid &g, rust::Slice<int32_t> out) {
     return true;
 }
 
-float min_active_value(const Grid &g) {
-    float m = std::numeric_limits<float>::infinity();
-    for (auto it = G(g).cbeginValueOn(); it; ++it) m = std::min(m, *it);
-    return m;
+bool has_value_below(const Grid &g, float threshold) {
+    // A built level set meets an inside voxel in its first leaves: stop there.
+    for (auto it = G(g).cbeginValueOn(); it; ++it)
+        if (*it < threshold) return true;
+    return false;
 }
 
 rust::String grid_name(const Grid &g) { return rust::String(G(g).getName()); }

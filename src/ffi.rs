@@ -94,7 +94,7 @@ pub(crate) mod bridge {
         fn leaf_count(g: &Grid) -> u64;
         fn memory_usage(g: &Grid) -> u64;
         fn index_bbox(g: &Grid, out: &mut [i32]) -> Result<bool>;
-        fn min_active_value(g: &Grid) -> f32;
+        fn has_value_below(g: &Grid, threshold: f32) -> bool;
         fn grid_name(g: &Grid) -> Result<String>;
         fn set_grid_name(g: Pin<&mut Grid>, name: &str) -> Result<()>;
         fn identical(a: &Grid, b: &Grid) -> Result<bool>;

@@ -246,7 +246,7 @@ impl LevelSetGrid {
         }
         // A leaked fill leaves an unsigned field whose only negative values are rounding noise
         // on the surface (about -1e-7), so "inside" needs a margin, not just a sign.
-        if f64::from(bridge::min_active_value(self.raw())) >= -0.01 * self.voxel_size() {
+        if !bridge::has_value_below(self.raw(), (-0.01 * self.voxel_size()) as f32) {
             return invalid(
                 "OpenVDB produced a grid with no interior (no voxel inside material): the mesh is open \
                  (holes wider than ~2.5 voxels let the inside/outside fill leak) or inside-out; close \
