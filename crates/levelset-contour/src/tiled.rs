@@ -252,10 +252,11 @@ impl TiledField {
         ty: i32,
         own: Side,
         around: &[[Option<Side>; 3]; 3],
+        level: f64,
         f: &mut dyn FnMut(i32, i32),
     ) {
         if own == Side::Mixed {
-            return self.dense_tile_cells(tx, ty, f);
+            return self.mixed_tile_cells(tx, ty, level, f);
         }
         let differs = |s: Option<Side>| s.is_some_and(|s| s != own);
         if !around.iter().flatten().any(|&s| differs(s)) {
@@ -263,6 +264,10 @@ impl TiledField {
         }
         let (x0, y0) = (tx * TILE, ty * TILE);
         self.dense_tile_cells(tx, ty, &mut |i, j| {
+            // Cells whose corners all lie in this tile cannot reach another one.
+            if (x0..x0 + TILE - 1).contains(&i) && (y0..y0 + TILE - 1).contains(&j) {
+                return;
+            }
             let reaches =
                 [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
                     .iter()
@@ -274,6 +279,30 @@ impl TiledField {
             if reaches {
                 f(i, j);
             }
+        });
+    }
+
+    /// [`dense_tile_cells`](Self::dense_tile_cells) of a tile with samples on both sides of
+    /// `level`, without the cells inside the tile whose four corners lie on one side: one bit
+    /// per sample decides them, so only cells the contour can cross reach the tracer.
+    fn mixed_tile_cells(&self, tx: i32, ty: i32, level: f64, f: &mut dyn FnMut(i32, i32)) {
+        let Some(Tile::Dense(v)) = self.tile([tx, ty]) else {
+            return self.dense_tile_cells(tx, ty, f);
+        };
+        let inside = v.iter().enumerate().fold(0u64, |m, (n, &x)| {
+            m | (u64::from(f64::from(x) < level) << n)
+        });
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        self.dense_tile_cells(tx, ty, &mut |i, j| {
+            let (li, lj) = (i - x0, j - y0);
+            if (0..TILE - 1).contains(&li) && (0..TILE - 1).contains(&lj) {
+                let n = (li + TILE * lj) as u32;
+                let corners = (inside >> n) & 0b11 | ((inside >> (n + TILE as u32)) & 0b11) << 2;
+                if corners == 0 || corners == 0b1111 {
+                    return;
+                }
+            }
+            f(i, j);
         });
     }
 
@@ -359,7 +388,7 @@ impl TiledField {
                         None => self.dense_tile_cells(tx, ty, f),
                         Some(level) => {
                             let around = windows.map(|w| w.map(|k| k.map(|k| k.side(level))));
-                            self.dense_tile_cells_at(tx, ty, side, &around, f)
+                            self.dense_tile_cells_at(tx, ty, side, &around, level, f)
                         }
                     },
                     Kind::Constant(_) => {
