@@ -291,15 +291,37 @@ void parallel_points(const FloatGrid &grid, size_t n, F f) {
 }
 }  // namespace
 
+// BoxSampler::sample, bitwise the same, with the eight corner values read straight from the
+// leaf buffer when one leaf holds them all (7 samples in 8 along each axis) instead of eight
+// accessor look-ups.
+template <typename Acc>
+float box_sample(Acc &acc, const Vec3d &p) {
+    const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+    const Vec3d uvw = p - c.asVec3d();
+    float d[2][2][2];
+    const bool one_leaf = (c[0] & 7) != 7 && (c[1] & 7) != 7 && (c[2] & 7) != 7;
+    const LeafT *leaf = one_leaf ? acc.probeConstLeaf(c) : nullptr;
+    if (leaf) {
+        const float *v = leaf->buffer().data();
+        const openvdb::Index o = LeafT::coordToOffset(c);
+        for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j)
+                for (int k = 0; k < 2; ++k) d[i][j][k] = v[o + 64 * i + 8 * j + k];
+    } else {
+        for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j)
+                for (int k = 0; k < 2; ++k) d[i][j][k] = acc.getValue(c + Coord(i, j, k));
+    }
+    return openvdb::tools::BoxSampler::trilinearInterpolation(d, uvw);
+}
+
 void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
     require(xyz.size() == 3 * out.size(), "sample sizes");
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     parallel_points(grid, out.size(), [&](auto &acc, size_t i) {
         const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-        float v;
-        openvdb::tools::BoxSampler::sample(acc, p, v);
-        out[i] = v;
+        out[i] = box_sample(acc, p);
     });
 }
 
@@ -310,15 +332,11 @@ void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<do
     const double inv2h = 0.5 / x.voxelSize()[0];
     parallel_points(grid, out.size() / 3, [&](auto &acc, size_t i) {
         // Central differences of trilinear samples one voxel apart, at the point itself.
-        // (Reading the 4x4x4 block once instead was measured slower: most blocks straddle
-        // leaves, and the accessor path per voxel costs more than BoxSampler's 8-value probe.)
         const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
         for (int d = 0; d < 3; ++d) {
             Vec3d e(0.0);
             e[d] = 1.0;
-            float hi, lo;
-            openvdb::tools::BoxSampler::sample(acc, p + e, hi);
-            openvdb::tools::BoxSampler::sample(acc, p - e, lo);
+            const float hi = box_sample(acc, p + e), lo = box_sample(acc, p - e);
             out[3 * i + d] = (double(hi) - double(lo)) * inv2h;
         }
     });
