@@ -325,20 +325,80 @@ void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<doub
     });
 }
 
+// The 4x4x4 voxels from `lo`, read leaf by leaf: each axis splits at most once at a leaf
+// boundary, so at most eight leaves (or constant tile regions) are probed, once each.
+template <typename Acc>
+void read_block(Acc &acc, const Coord &lo, float (&b)[4][4][4]) {
+    const bool one_leaf = (lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4;
+    if (const LeafT *leaf = one_leaf ? acc.probeConstLeaf(lo) : nullptr) {
+        const float *v = leaf->buffer().data() + LeafT::coordToOffset(lo);
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j)
+                for (int k = 0; k < 4; ++k) b[i][j][k] = v[64 * i + 8 * j + k];
+        return;
+    }
+    int start[3][2], len[3][2], runs[3];
+    for (int d = 0; d < 3; ++d) {
+        const int next = (lo[d] & ~7) + 8;  // first index of the next leaf along d
+        start[d][0] = lo[d];
+        if (lo[d] + 3 < next) {
+            runs[d] = 1;
+            len[d][0] = 4;
+        } else {
+            runs[d] = 2;
+            len[d][0] = next - lo[d];
+            start[d][1] = next;
+            len[d][1] = 4 - len[d][0];
+        }
+    }
+    for (int rx = 0; rx < runs[0]; ++rx)
+        for (int ry = 0; ry < runs[1]; ++ry)
+            for (int rz = 0; rz < runs[2]; ++rz) {
+                const Coord o(start[0][rx], start[1][ry], start[2][rz]);
+                const int ox = o[0] - lo[0], oy = o[1] - lo[1], oz = o[2] - lo[2];
+                const int nx = len[0][rx], ny = len[1][ry], nz = len[2][rz];
+                if (const LeafT *leaf = acc.probeConstLeaf(o)) {
+                    const float *v = leaf->buffer().data();
+                    const openvdb::Index base = LeafT::coordToOffset(o);
+                    for (int i = 0; i < nx; ++i)
+                        for (int j = 0; j < ny; ++j)
+                            for (int k = 0; k < nz; ++k)
+                                b[ox + i][oy + j][oz + k] = v[base + 64 * i + 8 * j + k];
+                } else {
+                    const float t = acc.getValue(o);  // no leaf: one constant over the region
+                    for (int i = 0; i < nx; ++i)
+                        for (int j = 0; j < ny; ++j)
+                            for (int k = 0; k < nz; ++k) b[ox + i][oy + j][oz + k] = t;
+                }
+            }
+}
+
+// Trilinear interpolation in the cell of `b` at (i, j, k) with fractions f.
+double trilinear(const float (&b)[4][4][4], int i, int j, int k, const Vec3d &f) {
+    const auto lerp = [](double a, double c, double t) { return a + (c - a) * t; };
+    const double x00 = lerp(b[i][j][k], b[i + 1][j][k], f[0]);
+    const double x10 = lerp(b[i][j + 1][k], b[i + 1][j + 1][k], f[0]);
+    const double x01 = lerp(b[i][j][k + 1], b[i + 1][j][k + 1], f[0]);
+    const double x11 = lerp(b[i][j + 1][k + 1], b[i + 1][j + 1][k + 1], f[0]);
+    return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+}
+
 void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
     require(xyz.size() == out.size() && xyz.size() % 3 == 0, "gradient sizes");
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     const double inv2h = 0.5 / x.voxelSize()[0];
-    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t i) {
-        // Central differences of trilinear samples one voxel apart, at the point itself.
-        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-        for (int d = 0; d < 3; ++d) {
-            Vec3d e(0.0);
-            e[d] = 1.0;
-            const float hi = box_sample(acc, p + e), lo = box_sample(acc, p - e);
-            out[3 * i + d] = (double(hi) - double(lo)) * inv2h;
-        }
+    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t n) {
+        // Central differences of trilinear samples one voxel apart, at the point itself: the six
+        // samples need the 4x4x4 voxels around the point's cell, read once, leaf by leaf.
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
+        const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+        const Vec3d f = p - c.asVec3d();
+        float b[4][4][4];
+        read_block(acc, c - Coord(1), b);
+        out[3 * n + 0] = (trilinear(b, 2, 1, 1, f) - trilinear(b, 0, 1, 1, f)) * inv2h;
+        out[3 * n + 1] = (trilinear(b, 1, 2, 1, f) - trilinear(b, 1, 0, 1, f)) * inv2h;
+        out[3 * n + 2] = (trilinear(b, 1, 1, 2, f) - trilinear(b, 1, 1, 0, f)) * inv2h;
     });
 }
 
