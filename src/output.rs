@@ -75,6 +75,20 @@ fn ring_points(r: &Contour) -> Option<&[crate::DVec2]> {
     (p.len() >= 3).then_some(p)
 }
 
+/// Starts layer `i` of a JSON layer list: `{"position": p, "<key>": [`.
+fn open_layer(w: &mut impl Write, i: usize, position: f64, key: &str) -> Result<()> {
+    raw(
+        w,
+        if i == 0 {
+            "\n  {\"position\": "
+        } else {
+            ",\n  {\"position\": "
+        },
+    )?;
+    num(w, "position", position)?;
+    raw(w, &format!(", \"{key}\": ["))
+}
+
 /// Streams the slice JSON of DESIGN.md to `w`: top-level keys `axis`, `voxel_size`, `level`
 /// and `layers`; each layer `{"position": p, "contours": [[[u, v], ...], ...]}`.
 ///
@@ -96,16 +110,7 @@ pub fn write_slices_json(
     num(&mut w, "level", level)?;
     raw(&mut w, ",\n \"layers\": [")?;
     for (i, layer) in layers.iter().enumerate() {
-        raw(
-            &mut w,
-            if i == 0 {
-                "\n  {\"position\": "
-            } else {
-                ",\n  {\"position\": "
-            },
-        )?;
-        num(&mut w, "position", layer.position)?;
-        raw(&mut w, ", \"contours\": [")?;
+        open_layer(&mut w, i, layer.position, "contours")?;
         let mut first_ring = true;
         for ring in &layer.contours {
             let Some(points) = ring_points(ring) else {
@@ -632,16 +637,7 @@ pub fn write_paths_json(
     num(&mut w, "max_angle_deg", header.max_angle_deg)?;
     raw(&mut w, ",\n \"layers\": [")?;
     for (i, layer) in layers.iter().enumerate() {
-        raw(
-            &mut w,
-            if i == 0 {
-                "\n  {\"position\": "
-            } else {
-                ",\n  {\"position\": "
-            },
-        )?;
-        num(&mut w, "position", layer.position)?;
-        raw(&mut w, ", \"paths\": [")?;
+        open_layer(&mut w, i, layer.position, "paths")?;
         for (j, path) in layer.paths.iter().enumerate() {
             check_path(path)?;
             raw(

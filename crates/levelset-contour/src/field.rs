@@ -124,20 +124,14 @@ impl DenseField {
     /// # Panics
     /// If `outside` is not finite and positive.
     pub fn with_outside(mut self, outside: f64) -> Self {
-        assert!(
-            outside.is_finite() && outside > 0.0,
-            "outside value must be finite and positive"
-        );
-        self.outside = Some(outside);
+        self.outside = Some(checked_outside(outside));
         self
     }
 
     /// Value read outside the domain: the explicit one, else the band's upper end, else
     /// [`DEFAULT_OUTSIDE`].
     pub fn outside(&self) -> f64 {
-        self.outside
-            .or(self.band.map(|b| b.1))
-            .unwrap_or(DEFAULT_OUTSIDE)
+        resolve_outside(self.outside, self.band)
     }
 
     /// Lattice coordinates of `values[0]`.
@@ -167,6 +161,24 @@ impl DenseField {
         let y = usize::try_from(i64::from(j) - i64::from(self.origin[1])).ok()?;
         (x < self.width && y < self.height).then(|| self.values[x + self.width * y])
     }
+}
+
+/// Checks an explicit outside value (shared by the field types).
+///
+/// # Panics
+/// If `outside` is not finite and positive.
+pub(crate) fn checked_outside(outside: f64) -> f64 {
+    assert!(
+        outside.is_finite() && outside > 0.0,
+        "outside value must be finite and positive"
+    );
+    outside
+}
+
+/// The outside value in force: the explicit one, else the band's upper end, else
+/// [`DEFAULT_OUTSIDE`].
+pub(crate) fn resolve_outside(outside: Option<f64>, band: Option<(f64, f64)>) -> f64 {
+    outside.or(band.map(|b| b.1)).unwrap_or(DEFAULT_OUTSIDE)
 }
 
 impl ScalarField for DenseField {

@@ -1,6 +1,6 @@
 //! A sparse field of 8×8 tiles, the shape of an OpenVDB leaf layer cut by a plane.
 
-use crate::field::{DenseField, ScalarField, DEFAULT_OUTSIDE};
+use crate::field::{checked_outside, resolve_outside, DenseField, ScalarField};
 use crate::hash::{pack, FxHashMap};
 
 /// Tile edge length in lattice points.
@@ -110,20 +110,14 @@ impl TiledField {
     /// # Panics
     /// If `outside` is not finite and positive.
     pub fn with_outside(mut self, outside: f64) -> Self {
-        assert!(
-            outside.is_finite() && outside > 0.0,
-            "outside value must be finite and positive"
-        );
-        self.outside = Some(outside);
+        self.outside = Some(checked_outside(outside));
         self
     }
 
     /// Value of points in no tile: the explicit one, else the band's upper end, else
-    /// [`DEFAULT_OUTSIDE`].
+    /// [`DEFAULT_OUTSIDE`](crate::DEFAULT_OUTSIDE).
     pub fn outside(&self) -> f64 {
-        self.outside
-            .or(self.band.map(|b| b.1))
-            .unwrap_or(DEFAULT_OUTSIDE)
+        resolve_outside(self.outside, self.band)
     }
 
     /// Inserts (or replaces, returning the old one) the tile at tile coordinate `key`.
@@ -475,7 +469,7 @@ mod tests {
         assert_eq!(f.get(-8, 0), Some(0.0));
         assert_eq!(f.get(-1, 1), Some(15.0));
         assert_eq!(f.get(0, 0), None);
-        assert_eq!(f.value(0, 0), DEFAULT_OUTSIDE);
+        assert_eq!(f.value(0, 0), crate::DEFAULT_OUTSIDE);
         assert_eq!(
             f.cell_corners(-8, 0),
             [0.0, 1.0, 9.0, 8.0],
