@@ -79,14 +79,19 @@ impl DenseField {
                 len: values.len(),
             });
         }
-        Ok(Self {
+        Ok(Self::from_parts(origin, width, height, values))
+    }
+
+    /// A field without band or explicit outside value; `values.len()` is `width * height`.
+    fn from_parts(origin: [i32; 2], width: usize, height: usize, values: Vec<f32>) -> Self {
+        Self {
             origin,
             width,
             height,
             values,
             band: None,
             outside: None,
-        })
+        }
     }
 
     /// Samples `f(i, j)` at every lattice point of the `width × height` block at `origin`.
@@ -102,14 +107,7 @@ impl DenseField {
                 values.push(f(origin[0] + x as i32, origin[1] + y as i32));
             }
         }
-        Self {
-            origin,
-            width,
-            height,
-            values,
-            band: None,
-            outside: None,
-        }
+        Self::from_parts(origin, width, height, values)
     }
 
     /// Declares the open band of faithful levels; unless set explicitly, the outside value
