@@ -86,13 +86,20 @@ fn main() {
     }
     println!("cargo:rustc-link-lib=openvdb");
 
-    cxx_build::bridge("src/ffi.rs")
+    let mut build = cxx_build::bridge("src/ffi.rs");
+    // OpenVDB's headers assert on every voxel access (leaf buffer, node masks); the assertions
+    // also block inlining. They follow Rust's debug assertions, as the library itself is built
+    // with NDEBUG.
+    if env::var_os("CARGO_CFG_DEBUG_ASSERTIONS").is_none() {
+        build.define("NDEBUG", None);
+    }
+    build
         .file("cpp/levelset_grid.cc")
         .includes(&includes)
         .std("c++17")
         .flag_if_supported("-Wno-deprecated-declarations")
         .flag_if_supported("-Wno-unused-parameter")
-        .opt_level(2)
+        .opt_level(3)
         .compile("levelset_grid_shim");
 
     for f in ["cpp/levelset_grid.h", "cpp/levelset_grid.cc", "src/ffi.rs"] {

@@ -34,6 +34,10 @@ using openvdb::FloatTree;
 using openvdb::Vec3d;
 using openvdb::Vec3s;
 using LeafT = FloatTree::LeafNodeType;
+// An accessor that does not register itself with the tree (registration takes a lock on
+// creation and destruction): grids are never modified after construction, so there is nothing
+// to be notified of.
+using ReadAccessor = openvdb::tree::ValueAccessor<const FloatTree, /*IsSafe=*/false>;
 
 struct Grid::Impl {
     explicit Impl(FloatGrid::Ptr g) : grid(std::move(g)) {}
@@ -154,13 +158,15 @@ std::unique_ptr<Grid> mesh_to_level_set(rust::Slice<const float> points,
     const size_t n = points.size() / 3;
     for (uint32_t t : triangles) require(t < n, "triangle index out of range");
     auto xform = transform_for(voxel_size);
+    // rust::Slice::operator[] calls into Rust for the pointer: index raw pointers in loops.
+    const float *xyz = points.data();
     // To index space exactly as tools::meshToLevelSet does (in double, then to float), so the
     // result is identical to OpenVDB's own entry point.
     std::vector<Vec3s> index_points(n);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t> &r) {
         for (size_t i = r.begin(); i < r.end(); ++i) {
             const Vec3d p = xform->worldToIndex(
-                Vec3d(double(points[3 * i]), double(points[3 * i + 1]), double(points[3 * i + 2])));
+                Vec3d(double(xyz[3 * i]), double(xyz[3 * i + 1]), double(xyz[3 * i + 2])));
             index_points[i] = Vec3s(float(p[0]), float(p[1]), float(p[2]));
         }
     });
@@ -183,12 +189,13 @@ std::unique_ptr<Grid> reference_mesh_to_level_set(rust::Slice<const float> point
     require(points.size() % 3 == 0 && triangles.size() % 3 == 0, "mesh slices not triples");
     for (uint32_t t : triangles) require(t < points.size() / 3, "triangle index out of range");
     auto xform = transform_for(voxel_size);
+    const float *xyz = points.data();
+    const uint32_t *idx = triangles.data();
     std::vector<Vec3s> pts(points.size() / 3);
-    for (size_t i = 0; i < pts.size(); ++i)
-        pts[i] = Vec3s(points[3 * i], points[3 * i + 1], points[3 * i + 2]);
+    for (size_t i = 0; i < pts.size(); ++i) pts[i] = Vec3s(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
     std::vector<openvdb::Vec3I> tris(triangles.size() / 3);
     for (size_t i = 0; i < tris.size(); ++i)
-        tris[i] = openvdb::Vec3I(triangles[3 * i], triangles[3 * i + 1], triangles[3 * i + 2]);
+        tris[i] = openvdb::Vec3I(idx[3 * i], idx[3 * i + 1], idx[3 * i + 2]);
     openvdb::util::NullInterrupter none;
     return wrap(openvdb::tools::meshToLevelSet<FloatGrid>(none, *xform, pts, tris, half_width));
 }
@@ -263,7 +270,7 @@ bool identical(const Grid &a, const Grid &b) {
     if (ga.transform() != gb.transform() || ga.background() != gb.background() ||
         ga.activeVoxelCount() != gb.activeVoxelCount())
         return false;
-    auto acc = gb.getConstAccessor();
+    ReadAccessor acc(gb.constTree());
     for (auto it = ga.cbeginValueOn(); it; ++it) {
         float v;
         if (!acc.probeValue(it.getCoord(), v) || v != *it) return false;
@@ -273,20 +280,22 @@ bool identical(const Grid &a, const Grid &b) {
 
 void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out) {
     require(ijk.size() == 3 * out.size(), "values_at sizes");
-    auto acc = G(g).getConstAccessor();
+    ReadAccessor acc(G(g).constTree());
+    const int32_t *c = ijk.data();
+    float *o = out.data();
     for (size_t i = 0; i < out.size(); ++i)
-        out[i] = acc.getValue(Coord(ijk[3 * i], ijk[3 * i + 1], ijk[3 * i + 2]));
+        o[i] = acc.getValue(Coord(c[3 * i], c[3 * i + 1], c[3 * i + 2]));
 }
 
 namespace {
-// Runs f(accessor, i) over n points in parallel blocks, one accessor per block: accessors
-// cache tree paths and are not thread-safe, the grid itself is only read.
+// Runs f(accessor, begin, end) over n points in parallel blocks, one accessor per block:
+// accessors cache tree paths and are not thread-safe, the grid itself is only read.
 template <typename F>
 void parallel_points(const FloatGrid &grid, size_t n, F f) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
                       [&](const tbb::blocked_range<size_t> &r) {
-                          auto acc = grid.getConstAccessor();
-                          for (size_t i = r.begin(); i < r.end(); ++i) f(acc, i);
+                          ReadAccessor acc(grid.constTree());
+                          f(acc, r.begin(), r.end());
                       });
 }
 }  // namespace
@@ -315,90 +324,144 @@ float box_sample(Acc &acc, const Vec3d &p) {
     return openvdb::tools::BoxSampler::trilinearInterpolation(d, uvw);
 }
 
-void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
-    require(xyz.size() == 3 * out.size(), "sample sizes");
+void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> out) {
+    require(points.size() == 3 * out.size(), "sample sizes");
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
-    parallel_points(grid, out.size(), [&](auto &acc, size_t i) {
-        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-        out[i] = box_sample(acc, p);
+    const double *xyz = points.data();
+    double *o = out.data();
+    parallel_points(grid, out.size(), [&](auto &acc, size_t begin, size_t end) {
+        for (size_t i = begin; i < end; ++i) {
+            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+            o[i] = box_sample(acc, p);
+        }
     });
 }
 
-// The 4x4x4 voxels from `lo`, read leaf by leaf: each axis splits at most once at a leaf
-// boundary, so at most eight leaves (or constant tile regions) are probed, once each.
-template <typename Acc>
-void read_block(Acc &acc, const Coord &lo, float (&b)[4][4][4]) {
-    const bool one_leaf = (lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4;
-    if (const LeafT *leaf = one_leaf ? acc.probeConstLeaf(lo) : nullptr) {
-        const float *v = leaf->buffer().data() + LeafT::coordToOffset(lo);
-        for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j)
-                for (int k = 0; k < 4; ++k) b[i][j][k] = v[64 * i + 8 * j + k];
-        return;
+// Leaf data by leaf origin for a run of nearby points. A block straddles up to eight leaves,
+// and the accessor caches only one, so most of its probes would descend the tree again; the
+// leaves around consecutive contour points stay the same, and a direct-mapped table of the
+// 4x4x4 leaves around them answers those probes at once.
+class LeafCache {
+public:
+    explicit LeafCache(const FloatTree &tree) : acc_(tree) {
+        for (auto &e : table_) e.origin = Coord(1);  // never a leaf origin
     }
-    int start[3][2], len[3][2], runs[3];
-    for (int d = 0; d < 3; ++d) {
-        const int next = (lo[d] & ~7) + 8;  // first index of the next leaf along d
-        start[d][0] = lo[d];
-        if (lo[d] + 3 < next) {
-            runs[d] = 1;
-            len[d][0] = 4;
-        } else {
-            runs[d] = 2;
-            len[d][0] = next - lo[d];
-            start[d][1] = next;
-            len[d][1] = 4 - len[d][0];
-        }
-    }
-    for (int rx = 0; rx < runs[0]; ++rx)
-        for (int ry = 0; ry < runs[1]; ++ry)
-            for (int rz = 0; rz < runs[2]; ++rz) {
-                const Coord o(start[0][rx], start[1][ry], start[2][rz]);
-                const int ox = o[0] - lo[0], oy = o[1] - lo[1], oz = o[2] - lo[2];
-                const int nx = len[0][rx], ny = len[1][ry], nz = len[2][rz];
-                if (const LeafT *leaf = acc.probeConstLeaf(o)) {
-                    const float *v = leaf->buffer().data();
-                    const openvdb::Index base = LeafT::coordToOffset(o);
-                    for (int i = 0; i < nx; ++i)
-                        for (int j = 0; j < ny; ++j)
-                            for (int k = 0; k < nz; ++k)
-                                b[ox + i][oy + j][oz + k] = v[base + 64 * i + 8 * j + k];
-                } else {
-                    const float t = acc.getValue(o);  // no leaf: one constant over the region
-                    for (int i = 0; i < nx; ++i)
-                        for (int j = 0; j < ny; ++j)
-                            for (int k = 0; k < nz; ++k) b[ox + i][oy + j][oz + k] = t;
-                }
+    // Values of the leaf holding a voxel: data[offset & mask]. A region without a leaf (a tile
+    // or the background) is one constant: mask 0 over a single value.
+    struct Entry {
+        Coord origin;
+        const float *data;
+        openvdb::Index mask;
+        float value;
+    };
+    const Entry &get(const Coord &c) {
+        const Coord origin(c[0] & ~7, c[1] & ~7, c[2] & ~7);
+        Entry &e = table_[((c[0] >> 3) & 3) | ((c[1] >> 3) & 3) << 2 | ((c[2] >> 3) & 3) << 4];
+        if (e.origin != origin) {
+            e.origin = origin;
+            if (const LeafT *leaf = acc_.probeConstLeaf(origin)) {
+                e.data = leaf->buffer().data();
+                e.mask = LeafT::SIZE - 1;
+            } else {
+                e.value = acc_.getValue(origin);
+                e.data = &e.value;
+                e.mask = 0;
             }
+        }
+        return e;
+    }
+
+private:
+    ReadAccessor acc_;
+    Entry table_[64];
+};
+
+// The 32 voxels of the 4x4x4 block from lo that the gradient stencil reads: the cell's 2x2x2
+// corners (block indices 1..2) extended by one voxel both ways along each axis.
+template <typename F>
+inline void for_each_stencil_voxel(F f) {
+    for (int j = 1; j < 3; ++j)
+        for (int k = 1; k < 3; ++k) {
+            f(0, j, k), f(3, j, k);
+            f(j, 0, k), f(j, 3, k);
+            f(j, k, 0), f(j, k, 3);
+        }
+    for (int i = 1; i < 3; ++i)
+        for (int j = 1; j < 3; ++j)
+            for (int k = 1; k < 3; ++k) f(i, j, k);
 }
 
-// Trilinear interpolation in the cell of `b` at (i, j, k) with fractions f.
-double trilinear(const float (&b)[4][4][4], int i, int j, int k, const Vec3d &f) {
-    const auto lerp = [](double a, double c, double t) { return a + (c - a) * t; };
-    const double x00 = lerp(b[i][j][k], b[i + 1][j][k], f[0]);
-    const double x10 = lerp(b[i][j + 1][k], b[i + 1][j + 1][k], f[0]);
-    const double x01 = lerp(b[i][j][k + 1], b[i + 1][j][k + 1], f[0]);
-    const double x11 = lerp(b[i][j + 1][k + 1], b[i + 1][j + 1][k + 1], f[0]);
-    return lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+// Central differences of trilinear samples one voxel apart, at a point whose cell starts at
+// block index (1,1,1), with fractions f. Trilinear interpolation commutes with shifts, so this
+// is the trilinear interpolation of the cell corners' central differences.
+inline Vec3d stencil_gradient(const float (&b)[4][4][4], const Vec3d &f) {
+    double d[2][2][2][3];
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j)
+            for (int k = 0; k < 2; ++k) {
+                d[i][j][k][0] = double(b[i + 2][j + 1][k + 1]) - double(b[i][j + 1][k + 1]);
+                d[i][j][k][1] = double(b[i + 1][j + 2][k + 1]) - double(b[i + 1][j][k + 1]);
+                d[i][j][k][2] = double(b[i + 1][j + 1][k + 2]) - double(b[i + 1][j + 1][k]);
+            }
+    Vec3d g;
+    for (int c = 0; c < 3; ++c) {
+        const auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
+        const double x00 = lerp(d[0][0][0][c], d[1][0][0][c], f[0]);
+        const double x10 = lerp(d[0][1][0][c], d[1][1][0][c], f[0]);
+        const double x01 = lerp(d[0][0][1][c], d[1][0][1][c], f[0]);
+        const double x11 = lerp(d[0][1][1][c], d[1][1][1][c], f[0]);
+        g[c] = lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+    }
+    return g;
 }
 
-void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out) {
-    require(xyz.size() == out.size() && xyz.size() % 3 == 0, "gradient sizes");
+void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> out) {
+    require(points.size() == out.size() && points.size() % 3 == 0, "gradient sizes");
+    const double *xyz = points.data();
+    double *o = out.data();
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     const double inv2h = 0.5 / x.voxelSize()[0];
-    parallel_points(grid, out.size() / 3, [&](auto &acc, size_t n) {
-        // Central differences of trilinear samples one voxel apart, at the point itself: the six
-        // samples need the 4x4x4 voxels around the point's cell, read once, leaf by leaf.
-        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
-        const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
-        const Vec3d f = p - c.asVec3d();
-        float b[4][4][4];
-        read_block(acc, c - Coord(1), b);
-        out[3 * n + 0] = (trilinear(b, 2, 1, 1, f) - trilinear(b, 0, 1, 1, f)) * inv2h;
-        out[3 * n + 1] = (trilinear(b, 1, 2, 1, f) - trilinear(b, 1, 0, 1, f)) * inv2h;
-        out[3 * n + 2] = (trilinear(b, 1, 1, 2, f) - trilinear(b, 1, 1, 0, f)) * inv2h;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, out.size() / 3, 1024),
+                      [&](const tbb::blocked_range<size_t> &r) {
+        LeafCache leaves(grid.constTree());
+        for (size_t n = r.begin(); n < r.end(); ++n) {
+            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
+            const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+            const Vec3d f = p - c.asVec3d();
+            const Coord lo = c - Coord(1);
+            float b[4][4][4];
+            const auto &e = leaves.get(lo);
+            if ((lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4 && e.mask != 0) {
+                // The block lies in one leaf: fixed offsets from its first voxel.
+                const float *d = e.data + LeafT::coordToOffset(lo);
+                for_each_stencil_voxel(
+                    [&](int i, int j, int k) { b[i][j][k] = d[64 * i + 8 * j + k]; });
+            } else {
+                // Up to two leaves along each axis: per axis, which one and where in it.
+                int side[3][4], local[3][4];
+                for (int a = 0; a < 3; ++a)
+                    for (int t = 0; t < 4; ++t) {
+                        side[a][t] = ((lo[a] + t) & ~7) != (lo[a] & ~7);
+                        local[a][t] = (lo[a] + t) & 7;
+                    }
+                const LeafCache::Entry *ent[2][2][2];
+                for (int i = 0; i < 2; ++i)
+                    for (int j = 0; j < 2; ++j)
+                        for (int k = 0; k < 2; ++k)
+                            ent[i][j][k] = &leaves.get(lo + Coord(3 * i, 3 * j, 3 * k));
+                for_each_stencil_voxel([&](int i, int j, int k) {
+                    const LeafCache::Entry *q = ent[side[0][i]][side[1][j]][side[2][k]];
+                    const int at = 64 * local[0][i] + 8 * local[1][j] + local[2][k];
+                    b[i][j][k] = q->data[at & q->mask];
+                });
+            }
+            const Vec3d grad = stencil_gradient(b, f);
+            o[3 * n + 0] = grad[0] * inv2h;
+            o[3 * n + 1] = grad[1] * inv2h;
+            o[3 * n + 2] = grad[2] * inv2h;
+        }
     });
 }
 
@@ -459,7 +522,7 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
     auto out = std::make_unique<Buffers>();
     auto &ints = out->ints;
     auto &floats = out->floats;
-    auto acc = grid.getConstAccessor();
+    ReadAccessor acc(grid.constTree());
     const auto mix = [&](float lo, float hi) {
         return planes == 1 ? lo : float((1.0 - t) * double(lo) + t * double(hi));
     };
@@ -520,7 +583,7 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
         if (!is_dense[n]) floats[64 * dense_count + (at - dense_count)] = flat_value[n];
     }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 256), [&](const tbb::blocked_range<size_t> &r) {
-        auto acc = grid.getConstAccessor();
+        ReadAccessor acc(grid.constTree());
         float vals[2][64];
         for (size_t n = r.begin(); n < r.end(); ++n) {
             if (!is_dense[n]) continue;
