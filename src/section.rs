@@ -237,7 +237,18 @@ fn plane_tiles(grid: &LevelSetGrid, axis: Axis, k: i32, t: f64) -> Result<TiledF
         bridge::buffer_split(&buf),
     );
     let bg = f64::from(grid.background());
-    let mut field = TiledField::new(Some((-bg, bg))).with_outside(bg);
+    // One slot grid over the tiles' bounding box, sized before any insert.
+    let (lo, hi) = keys
+        .chunks_exact(2)
+        .fold(([i32::MAX; 2], [i32::MIN; 2]), |(lo, hi), k| {
+            (
+                [lo[0].min(k[0]), lo[1].min(k[1])],
+                [hi[0].max(k[0]), hi[1].max(k[1])],
+            )
+        });
+    let mut field = TiledField::new(Some((-bg, bg)))
+        .with_outside(bg)
+        .with_extent(lo, hi);
     let (dense_keys, const_keys) = keys.split_at(2 * dense);
     let (dense_values, const_values) = values.split_at(64 * dense);
     for (key, v) in dense_keys

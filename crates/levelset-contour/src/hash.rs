@@ -2,7 +2,7 @@
 //! where SipHash's DoS resistance buys nothing; rustc-hash's Fx hash (version 2, whose finish
 //! mixes the high bits down, so bucket bits depend on both coordinates) is several times faster.
 
-pub(crate) use rustc_hash::{FxHashMap, FxHashSet};
+pub(crate) use rustc_hash::FxHashSet;
 
 /// Packs two lattice coordinates into one hash key.
 #[inline]

@@ -1,7 +1,6 @@
 //! A sparse field of 8×8 tiles, the shape of an OpenVDB leaf layer cut by a plane.
 
 use crate::field::{checked_outside, resolve_outside, DenseField, ScalarField};
-use crate::hash::{pack, FxHashMap};
 
 /// Tile edge length in lattice points.
 pub const TILE: i32 = 8;
@@ -39,11 +38,22 @@ impl Tile {
 ///
 /// Candidate cells (see [`ScalarField::for_each_candidate_cell`]): every cell with at least
 /// one corner in a [`Tile::Dense`] tile, plus cells straddling two present non-dense tiles
-/// of different values; tiles row by row (`ty`, then `tx`). Enumeration costs 64 cells per dense tile plus a sequential sweep over the
-/// constant tiles (no lookups for those whose neighbours agree).
+/// of different values; tiles row by row (`ty`, then `tx`). Enumeration costs 64 cells per
+/// dense tile plus a sweep over the constant tiles (no cells for those whose neighbours agree).
+///
+/// Storage: the tiles in insertion order, and a grid of 4-byte slots over the bounding box of
+/// the tiles, so that a lookup is an index, not a hash (the tracer looks tiles up at every
+/// step). The grid grows as tiles arrive outside it, at least doubling so that inserts stay
+/// amortized O(1); [`with_extent`](Self::with_extent) sizes it once. Memory is 4 bytes per
+/// 8×8 block of the bounding box plus the tiles.
 #[derive(Debug, Clone, Default)]
 pub struct TiledField {
-    tiles: FxHashMap<u64, Tile>,
+    /// Tile coordinate of slot 0, and the slot grid's width and height in tiles.
+    origin: [i32; 2],
+    size: [usize; 2],
+    /// Row-major by `ty`: 1 + index into `tiles`, or 0 for no tile.
+    slots: Vec<u32>,
+    tiles: Vec<([i32; 2], Tile)>,
     band: Option<(f64, f64)>,
     outside: Option<f64>,
 }
@@ -62,29 +72,6 @@ impl Kind {
             Kind::Dense(s) => s,
             Kind::Constant(c) => side_of(c, level),
         }
-    }
-}
-
-/// Monotone cursor over one row of tiles sorted by `tx`.
-struct RowCursor<'a> {
-    row: &'a [([i32; 2], Kind)],
-    pos: usize,
-}
-
-impl RowCursor<'_> {
-    /// Kinds of tiles `tx - 1 ..= tx + 1` in this row; calls must come with increasing `tx`.
-    fn window(&mut self, tx: i32) -> [Option<Kind>; 3] {
-        while self.pos < self.row.len() && self.row[self.pos].0[0] < tx - 1 {
-            self.pos += 1;
-        }
-        let mut out = [None; 3];
-        for &(k, kind) in self.row[self.pos..]
-            .iter()
-            .take_while(|(k, _)| k[0] <= tx + 1)
-        {
-            out[(k[0] - (tx - 1)) as usize] = Some(kind);
-        }
-        out
     }
 }
 
@@ -120,14 +107,101 @@ impl TiledField {
         resolve_outside(self.outside, self.band)
     }
 
+    /// Sizes the slot grid for tiles with coordinates in `lo ..= hi` (inclusive; a capacity
+    /// hint: tiles outside still grow it).
+    pub fn with_extent(mut self, lo: [i32; 2], hi: [i32; 2]) -> Self {
+        if lo[0] <= hi[0] && lo[1] <= hi[1] {
+            self.grow_to(lo, hi);
+        }
+        self
+    }
+
     /// Inserts (or replaces, returning the old one) the tile at tile coordinate `key`.
+    ///
+    /// # Panics
+    /// If the tiles' bounding box would exceed 2³² tile positions (for a square, 2¹⁹ lattice
+    /// points per side): 16 GiB of slots, far beyond any section a grid can hold.
     pub fn insert(&mut self, key: [i32; 2], tile: Tile) -> Option<Tile> {
-        self.tiles.insert(pack(key[0], key[1]), tile)
+        let slot = match self.slot(key) {
+            Some(s) => s,
+            None => {
+                let (lo, hi) = self.grown_bounds(key);
+                self.grow_to(lo, hi);
+                self.slot(key).expect("grown to hold the key")
+            }
+        };
+        match self.slots[slot] {
+            0 => {
+                self.tiles.push((key, tile));
+                self.slots[slot] = u32::try_from(self.tiles.len()).expect("fewer than 2^32 tiles");
+                None
+            }
+            n => Some(std::mem::replace(&mut self.tiles[n as usize - 1].1, tile)),
+        }
+    }
+
+    /// Slot index of tile `key`, if inside the grid.
+    #[inline]
+    fn slot(&self, key: [i32; 2]) -> Option<usize> {
+        let x = usize::try_from(i64::from(key[0]) - i64::from(self.origin[0])).ok()?;
+        let y = usize::try_from(i64::from(key[1]) - i64::from(self.origin[1])).ok()?;
+        (x < self.size[0] && y < self.size[1]).then(|| y * self.size[0] + x)
+    }
+
+    /// Index into `tiles` of the tile at `key`.
+    #[inline]
+    fn index(&self, key: [i32; 2]) -> Option<usize> {
+        let n = self.slots[self.slot(key)?];
+        (n != 0).then(|| n as usize - 1)
+    }
+
+    /// Bounds holding the current grid and `key`, extended past `key` by the grid's size along
+    /// each axis it grows in (amortized doubling).
+    fn grown_bounds(&self, key: [i32; 2]) -> ([i32; 2], [i32; 2]) {
+        if self.slots.is_empty() {
+            return (key, key);
+        }
+        let mut lo = self.origin;
+        let mut hi = [0, 1].map(|a| self.origin[a] + self.size[a] as i32 - 1);
+        for a in 0..2 {
+            let extra = self.size[a] as i32;
+            if key[a] < lo[a] {
+                lo[a] = key[a].saturating_sub(extra);
+            } else if key[a] > hi[a] {
+                hi[a] = key[a].saturating_add(extra);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Re-lays the slot grid over `lo ..= hi` united with the current grid.
+    fn grow_to(&mut self, mut lo: [i32; 2], mut hi: [i32; 2]) {
+        if !self.slots.is_empty() {
+            for a in 0..2 {
+                lo[a] = lo[a].min(self.origin[a]);
+                hi[a] = hi[a].max(self.origin[a] + self.size[a] as i32 - 1);
+            }
+        }
+        let size = [0, 1].map(|a| (i64::from(hi[a]) - i64::from(lo[a]) + 1) as usize);
+        let total = size[0]
+            .checked_mul(size[1])
+            .filter(|&n| n <= 1 << 32)
+            .expect("tile bounding box within 2^32 tile positions");
+        let mut slots = vec![0u32; total];
+        for (row, old) in self.slots.chunks_exact(self.size[0].max(1)).enumerate() {
+            let y = (i64::from(self.origin[1]) + row as i64 - i64::from(lo[1])) as usize;
+            let x = (i64::from(self.origin[0]) - i64::from(lo[0])) as usize;
+            slots[y * size[0] + x..][..old.len()].copy_from_slice(old);
+        }
+        self.origin = lo;
+        self.size = size;
+        self.slots = slots;
     }
 
     /// The tile at tile coordinate `key`.
+    #[inline]
     pub fn tile(&self, key: [i32; 2]) -> Option<&Tile> {
-        self.tiles.get(&pack(key[0], key[1]))
+        self.index(key).map(|n| &self.tiles[n].1)
     }
 
     /// Number of tiles.
@@ -137,26 +211,11 @@ impl TiledField {
 
     /// Tile coordinates in candidate order: by `ty`, then `tx`.
     pub fn tile_keys(&self) -> Vec<[i32; 2]> {
-        self.sorted(None).into_iter().map(|(k, _)| k).collect()
-    }
-
-    /// Tiles with their kinds, sorted by `ty`, then `tx`.
-    /// Tiles sorted by `(ty, tx)`; for `Some(level)` dense tiles carry their side of it.
-    fn sorted(&self, level: Option<f64>) -> Vec<([i32; 2], Kind)> {
-        let mut v: Vec<([i32; 2], Kind)> = self
-            .tiles
+        self.slots
             .iter()
-            .map(|(&packed, tile)| {
-                let key = [(packed >> 32) as u32 as i32, packed as u32 as i32];
-                let kind = match tile {
-                    Tile::Dense(v) => Kind::Dense(level.map_or(Side::Mixed, |l| dense_side(v, l))),
-                    Tile::Constant(c) => Kind::Constant(*c),
-                };
-                (key, kind)
-            })
-            .collect();
-        v.sort_unstable_by_key(|&(k, _)| (k[1], k[0]));
-        v
+            .filter(|&&n| n != 0)
+            .map(|&n| self.tiles[n as usize - 1].0)
+            .collect()
     }
 
     /// Sample at lattice point `(i, j)`, or `None` if no tile holds it.
@@ -211,8 +270,21 @@ impl TiledField {
     /// own 64 cells (lower-left corner inside), plus the column to its left and the row below
     /// when the tiles holding those cells' lower-left corners are not dense. A cell is emitted
     /// by the first dense tile among its corner tiles in the order lower-left, lower-right,
-    /// upper-left, upper-right, so each comes exactly once.
+    /// upper-left, upper-right, so each comes exactly once. The 49 cells wholly inside the
+    /// tile come first, row by row, then [the others](Self::dense_tile_border_cells).
     fn dense_tile_cells(&self, tx: i32, ty: i32, f: &mut dyn FnMut(i32, i32)) {
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        for j in y0..y0 + TILE - 1 {
+            for i in x0..x0 + TILE - 1 {
+                f(i, j);
+            }
+        }
+        self.dense_tile_border_cells(tx, ty, f);
+    }
+
+    /// The cells of [`dense_tile_cells`](Self::dense_tile_cells) with a corner in another
+    /// tile: the tile's top row and right column, and the left column and bottom row it owns.
+    fn dense_tile_border_cells(&self, tx: i32, ty: i32, f: &mut dyn FnMut(i32, i32)) {
         let (x0, y0) = (tx * TILE, ty * TILE);
         let left = !self.is_dense([tx - 1, ty]);
         let below = !self.is_dense([tx, ty - 1]);
@@ -231,72 +303,68 @@ impl TiledField {
             if left {
                 f(x0 - 1, j);
             }
-            for i in x0..x0 + TILE {
-                f(i, j);
+            if j == y0 + TILE - 1 {
+                for i in x0..x0 + TILE {
+                    f(i, j);
+                }
+            } else {
+                f(x0 + TILE - 1, j);
             }
         }
     }
 
-    /// [`dense_tile_cells`](Self::dense_tile_cells) without the cells whose corners all lie
-    /// in tiles on this tile's side (`own`) of the level, or in absent tiles. `around[dy][dx]`
-    /// is the side of tile `[tx + dx - 1, ty + dy - 1]`.
+    /// [`dense_tile_cells`](Self::dense_tile_cells) without the cells whose four corners lie
+    /// on one side of the level: the tracer would find no crossing in them. `inside[dy][dx]`
+    /// holds a bit per sample (`< level`) of tile `[tx + dx - 1, ty + dy - 1]`, or of the
+    /// outside value where no tile is. A tile wholly on one side (`own`) also skips the cells
+    /// that only reach absent tiles: no border with a region in no tile is a candidate.
     fn dense_tile_cells_at(
         &self,
         tx: i32,
         ty: i32,
         own: Side,
         around: &[[Option<Side>; 3]; 3],
-        level: f64,
+        inside: &[[u64; 3]; 3],
         f: &mut dyn FnMut(i32, i32),
     ) {
-        if own == Side::Mixed {
-            return self.mixed_tile_cells(tx, ty, level, f);
-        }
         let differs = |s: Option<Side>| s.is_some_and(|s| s != own);
-        if !around.iter().flatten().any(|&s| differs(s)) {
+        if own != Side::Mixed && !around.iter().flatten().any(|&s| differs(s)) {
             return;
         }
         let (x0, y0) = (tx * TILE, ty * TILE);
-        self.dense_tile_cells(tx, ty, &mut |i, j| {
-            // Cells whose corners all lie in this tile cannot reach another one.
-            if (x0..x0 + TILE - 1).contains(&i) && (y0..y0 + TILE - 1).contains(&j) {
-                return;
-            }
-            let reaches =
-                [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
-                    .iter()
-                    .any(|&(ci, cj)| {
-                        let dx = (ci - x0).div_euclid(TILE) + 1;
-                        let dy = (cj - y0).div_euclid(TILE) + 1;
-                        differs(around[dy as usize][dx as usize])
-                    });
-            if reaches {
-                f(i, j);
-            }
-        });
-    }
-
-    /// [`dense_tile_cells`](Self::dense_tile_cells) of a tile with samples on both sides of
-    /// `level`, without the cells inside the tile whose four corners lie on one side: one bit
-    /// per sample decides them, so only cells the contour can cross reach the tracer.
-    fn mixed_tile_cells(&self, tx: i32, ty: i32, level: f64, f: &mut dyn FnMut(i32, i32)) {
-        let Some(Tile::Dense(v)) = self.tile([tx, ty]) else {
-            return self.dense_tile_cells(tx, ty, f);
+        let bit = |i: i32, j: i32| {
+            let (dx, dy) = ((i - x0).div_euclid(TILE) + 1, (j - y0).div_euclid(TILE) + 1);
+            let n = (i - x0).rem_euclid(TILE) + TILE * (j - y0).rem_euclid(TILE);
+            (inside[dy as usize][dx as usize] >> n) & 1
         };
-        let inside = v.iter().enumerate().fold(0u64, |m, (n, &x)| {
-            m | (u64::from(f64::from(x) < level) << n)
-        });
-        let (x0, y0) = (tx * TILE, ty * TILE);
-        self.dense_tile_cells(tx, ty, &mut |i, j| {
-            let (li, lj) = (i - x0, j - y0);
-            if (0..TILE - 1).contains(&li) && (0..TILE - 1).contains(&lj) {
-                let n = (li + TILE * lj) as u32;
-                let corners = (inside >> n) & 0b11 | ((inside >> (n + TILE as u32)) & 0b11) << 2;
-                if corners == 0 || corners == 0b1111 {
+        // Cells wholly inside: corner bits by shifts, a bit per cell whose corners differ.
+        let m = inside[1][1];
+        let (any, all) = (m | m >> 1 | m >> 8 | m >> 9, m & m >> 1 & m >> 8 & m >> 9);
+        let mut cells = any & !all & 0x007f_7f7f_7f7f_7f7f; // lower-left corner at li, lj < 7
+        while cells != 0 {
+            let n = cells.trailing_zeros() as i32;
+            f(x0 + n % TILE, y0 + n / TILE);
+            cells &= cells - 1;
+        }
+        self.dense_tile_border_cells(tx, ty, &mut |i, j| {
+            if own != Side::Mixed {
+                let reaches =
+                    [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                        .iter()
+                        .any(|&(ci, cj)| {
+                            let dx = (ci - x0).div_euclid(TILE) + 1;
+                            let dy = (cj - y0).div_euclid(TILE) + 1;
+                            differs(around[dy as usize][dx as usize])
+                        });
+                if !reaches {
                     return;
                 }
             }
-            f(i, j);
+            let corners =
+                bit(i, j) | bit(i + 1, j) << 1 | bit(i, j + 1) << 2 | bit(i + 1, j + 1) << 3;
+            if corners != 0 && corners != 0b1111 {
+                f(i, j);
+            }
         });
     }
 
@@ -341,15 +409,6 @@ enum Side {
     Mixed,
 }
 
-fn dense_side(v: &[f32; 64], level: f64) -> Side {
-    let first = side_of(v[0], level);
-    if v.iter().all(|&x| side_of(x, level) == first) {
-        first
-    } else {
-        Side::Mixed
-    }
-}
-
 fn side_of(v: f32, level: f64) -> Side {
     if f64::from(v) < level {
         Side::Inside
@@ -361,28 +420,69 @@ fn side_of(v: f32, level: f64) -> Side {
 impl TiledField {
     /// Every candidate cell, or for `Some(level)` those that can change sign at that level.
     fn candidates(&self, level: Option<f64>, f: &mut dyn FnMut(i32, i32)) {
-        let tiles = self.sorted(level);
-        // Rows of equal ty, so neighbours are found by sweeping, not hashing.
-        let rows: Vec<&[([i32; 2], Kind)]> = tiles.chunk_by(|a, b| a.0[1] == b.0[1]).collect();
+        // For a level: a bit per sample below it, per tile (absent tiles read as outside); a
+        // dense tile's side of the level follows from its bits.
+        let inside_bits = |tile: &Tile, level: f64| match tile {
+            Tile::Dense(v) => v.iter().enumerate().fold(0u64, |m, (n, &x)| {
+                m | (u64::from(f64::from(x) < level) << n)
+            }),
+            Tile::Constant(c) => 0u64.wrapping_sub(u64::from(f64::from(*c) < level)),
+        };
+        let masks: Vec<u64> = match level {
+            Some(l) => self.tiles.iter().map(|(_, t)| inside_bits(t, l)).collect(),
+            None => Vec::new(),
+        };
+        let absent_bits = level.map_or(0, |l| 0u64.wrapping_sub(u64::from(self.outside() < l)));
+        let kinds: Vec<Kind> = self
+            .tiles
+            .iter()
+            .enumerate()
+            .map(|(n, (_, tile))| match tile {
+                Tile::Dense(_) => Kind::Dense(match masks.get(n) {
+                    Some(0) => Side::Outside,
+                    Some(&u64::MAX) => Side::Inside,
+                    _ => Side::Mixed,
+                }),
+                Tile::Constant(c) => Kind::Constant(*c),
+            })
+            .collect();
+        let [w, h] = self.size;
+        // Kind of the tile at slot (x, y) of the grid, for x, y one beyond it on either side.
+        let kind_at = |x: usize, y: usize| -> Option<Kind> {
+            let x = x.checked_sub(1).filter(|&x| x < w)?;
+            let y = y.checked_sub(1).filter(|&y| y < h)?;
+            let n = self.slots[y * w + x];
+            (n != 0).then(|| kinds[n as usize - 1])
+        };
         let mut flat = Vec::new();
-        for (r, row) in rows.iter().enumerate() {
-            let ty = row[0].0[1];
-            let adjacent = |d: i32, step: isize| {
-                let k = r.checked_add_signed(step)?;
-                rows.get(k).copied().filter(|w| w[0].0[1] == ty + d)
-            };
-            let mut cursors = [adjacent(-1, -1), Some(*row), adjacent(1, 1)]
-                .map(|w| w.map(|row| RowCursor { row, pos: 0 }));
-            for &([tx, _], kind) in row.iter() {
-                let windows = cursors
-                    .each_mut()
-                    .map(|c| c.as_mut().map_or([None; 3], |c| c.window(tx)));
+        for y in 0..h {
+            let ty = self.origin[1] + y as i32;
+            for (x, &n) in self.slots[y * w..(y + 1) * w].iter().enumerate() {
+                if n == 0 {
+                    continue;
+                }
+                let tx = self.origin[0] + x as i32;
+                let kind = kinds[n as usize - 1];
+                // windows[dy][dx]: the tile at (tx + dx - 1, ty + dy - 1); slots shifted by one.
+                let windows: [[Option<Kind>; 3]; 3] =
+                    std::array::from_fn(|dy| std::array::from_fn(|dx| kind_at(x + dx, y + dy)));
+                let bits_at = |x: usize, y: usize| {
+                    let x = x.checked_sub(1).filter(|&x| x < w);
+                    let y = y.checked_sub(1).filter(|&y| y < h);
+                    match x.zip(y).map(|(x, y)| self.slots[y * w + x]) {
+                        Some(n) if n != 0 => masks[n as usize - 1],
+                        _ => absent_bits,
+                    }
+                };
                 match kind {
                     Kind::Dense(side) => match level {
                         None => self.dense_tile_cells(tx, ty, f),
                         Some(level) => {
                             let around = windows.map(|w| w.map(|k| k.map(|k| k.side(level))));
-                            self.dense_tile_cells_at(tx, ty, side, &around, level, f)
+                            let inside: [[u64; 3]; 3] = std::array::from_fn(|dy| {
+                                std::array::from_fn(|dx| bits_at(x + dx, y + dy))
+                            });
+                            self.dense_tile_cells_at(tx, ty, side, &around, &inside, f)
                         }
                     },
                     Kind::Constant(_) => {
@@ -475,6 +575,28 @@ mod tests {
             [0.0, 1.0, 9.0, 8.0],
             "fast path agrees with value()"
         );
+    }
+
+    #[test]
+    fn slot_grid_grows_in_any_direction_and_keeps_every_tile() {
+        let keys = [[3, 1], [-40, 2], [7, -9], [0, 300], [-2, -2], [3, 1], [1000, 5]];
+        let mut f = TiledField::new(None);
+        for (n, &k) in keys.iter().enumerate() {
+            let old = f.insert(k, Tile::Constant(n as f32));
+            assert_eq!(old.is_some(), n == 5, "the repeated key replaces");
+        }
+        assert_eq!(f.tile_count(), 6);
+        assert_eq!(f.tile([3, 1]), Some(&Tile::Constant(5.0)));
+        for (n, &k) in keys.iter().enumerate().filter(|&(n, _)| n != 0) {
+            assert_eq!(f.tile(k), Some(&Tile::Constant(n as f32)), "{k:?}");
+        }
+        assert_eq!(f.tile([4, 1]), None);
+        assert_eq!(f.tile([i32::MIN, i32::MAX]), None);
+        let mut sorted: Vec<[i32; 2]> = keys[1..].to_vec();
+        sorted.sort_by_key(|k| (k[1], k[0]));
+        assert_eq!(f.tile_keys(), sorted, "row by row");
+        let sized = TiledField::new(None).with_extent([-5, -5], [5, 5]);
+        assert_eq!(sized.tile_count(), 0);
     }
 
     #[test]
