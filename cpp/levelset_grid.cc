@@ -555,7 +555,9 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
     const size_t nk = keys.size();
     std::vector<char> is_dense(nk, 0);
     std::vector<float> flat_value(nk, 0.0f);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 512), [&](const tbb::blocked_range<size_t> &r) {
+    // Grains large enough that a small section stays on the calling thread: waking a worker
+    // costs more than classifying a few thousand leaves.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 4096), [&](const tbb::blocked_range<size_t> &r) {
         for (size_t n = r.begin(); n < r.end(); ++n) {
             float first[2] = {0.0f, 0.0f};
             bool flat = true;
@@ -582,7 +584,7 @@ std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, d
         ints[2 * at + 1] = keys[n].second;
         if (!is_dense[n]) floats[64 * dense_count + (at - dense_count)] = flat_value[n];
     }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 256), [&](const tbb::blocked_range<size_t> &r) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nk, 1024), [&](const tbb::blocked_range<size_t> &r) {
         ReadAccessor acc(grid.constTree());
         float vals[2][64];
         for (size_t n = r.begin(); n < r.end(); ++n) {
