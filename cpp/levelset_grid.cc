@@ -426,30 +426,36 @@ void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice
     tbb::parallel_for(tbb::blocked_range<size_t>(0, out.size() / 3, 1024),
                       [&](const tbb::blocked_range<size_t> &r) {
         LeafCache leaves(grid.constTree());
+        float b[4][4][4];
+        Coord last(std::numeric_limits<int>::min());
         for (size_t n = r.begin(); n < r.end(); ++n) {
             const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
             const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
             const Vec3d f = p - c.asVec3d();
             const Coord lo = c - Coord(1);
-            float b[4][4][4];
             const auto &e = leaves.get(lo);
-            if ((lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4 && e.mask != 0) {
+            if (lo == last) {
+                // Consecutive contour points often share a cell: the voxels are already read.
+            } else if ((lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4 && e.mask != 0) {
                 // The block lies in one leaf: fixed offsets from its first voxel.
                 const float *d = e.data + LeafT::coordToOffset(lo);
                 for_each_stencil_voxel(
                     [&](int i, int j, int k) { b[i][j][k] = d[64 * i + 8 * j + k]; });
             } else {
-                // Up to two leaves along each axis: per axis, which one and where in it.
-                int side[3][4], local[3][4];
-                for (int a = 0; a < 3; ++a)
+                // Up to two leaves along each axis: per axis, which one and where in it. Only
+                // the leaves the block reaches are looked up (2.6 on average, not 8).
+                int side[3][4], local[3][4], split[3];
+                for (int a = 0; a < 3; ++a) {
+                    split[a] = (lo[a] & 7) > 4;
                     for (int t = 0; t < 4; ++t) {
                         side[a][t] = ((lo[a] + t) & ~7) != (lo[a] & ~7);
                         local[a][t] = (lo[a] + t) & 7;
                     }
+                }
                 const LeafCache::Entry *ent[2][2][2];
-                for (int i = 0; i < 2; ++i)
-                    for (int j = 0; j < 2; ++j)
-                        for (int k = 0; k < 2; ++k)
+                for (int i = 0; i <= split[0]; ++i)
+                    for (int j = 0; j <= split[1]; ++j)
+                        for (int k = 0; k <= split[2]; ++k)
                             ent[i][j][k] = &leaves.get(lo + Coord(3 * i, 3 * j, 3 * k));
                 for_each_stencil_voxel([&](int i, int j, int k) {
                     const LeafCache::Entry *q = ent[side[0][i]][side[1][j]][side[2][k]];
@@ -457,6 +463,7 @@ void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice
                     b[i][j][k] = q->data[at & q->mask];
                 });
             }
+            last = lo;
             const Vec3d grad = stencil_gradient(b, f);
             o[3 * n + 0] = grad[0] * inv2h;
             o[3 * n + 1] = grad[1] * inv2h;

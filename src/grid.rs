@@ -342,13 +342,14 @@ impl LevelSetGrid {
     /// differences of trilinear samples one voxel apart, at the point itself. Near the surface
     /// |∇φ| ≈ 1; well below 1 means the band is too thin there.
     pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
-        let mut out = vec![0f64; points.len() * 3];
-        bridge::gradient_world(self.raw(), dvec3_flat(points), &mut out)
-            .map_err(Error::from_cxx)?;
-        Ok(out
-            .chunks_exact(3)
-            .map(|g| DVec3::new(g[0], g[1], g[2]))
-            .collect())
+        let mut out = vec![DVec3::ZERO; points.len()];
+        bridge::gradient_world(
+            self.raw(),
+            dvec3_flat(points),
+            bytemuck::cast_slice_mut(&mut out),
+        )
+        .map_err(Error::from_cxx)?;
+        Ok(out)
     }
 
     /// Whether each world point is inside material (trilinear distance < 0).

@@ -372,17 +372,21 @@ impl LevelSetGrid {
     /// # Ok::<(), levelset_grid::Error>(())
     /// ```
     pub fn normals(&self, points: &[DVec3]) -> Result<(Vec<DVec3>, Vec<f64>)> {
-        let g = self.gradients(points)?;
-        Ok(g.into_iter()
+        let mut n = self.gradients(points)?;
+        let magnitudes = n
+            .iter_mut()
             .map(|g| {
                 let m = g.length();
                 if m > 0.0 && m.is_finite() {
-                    (g / m, m)
+                    *g /= m;
+                    m
                 } else {
-                    (DVec3::ZERO, 0.0)
+                    *g = DVec3::ZERO;
+                    0.0
                 }
             })
-            .unzip())
+            .collect();
+        Ok((n, magnitudes))
     }
 
     /// A new grid with the narrow band widened to `half_width_voxels` on both sides
