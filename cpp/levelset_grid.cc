@@ -16,6 +16,7 @@
 #include <openvdb/util/NullInterrupter.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <array>
@@ -470,6 +471,49 @@ void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice
             o[3 * n + 2] = grad[2] * inv2h;
         }
     });
+}
+
+bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out) {
+    require(axis < 3 && out.size() == 2, "surface_extent arguments");
+    const auto &leaves = g.impl().leaf_array();
+    const double h = G(g).voxelSize()[0];
+    using Range = std::pair<double, double>;
+    const Range none(std::numeric_limits<double>::infinity(),
+                     -std::numeric_limits<double>::infinity());
+    const Range r = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, leaves.size(), 64), none,
+        [&](const tbb::blocked_range<size_t> &b, Range acc) {
+            for (size_t l = b.begin(); l < b.end(); ++l) {
+                // Per voxel slab along the axis, the lowest inside value: rounding is
+                // monotone, so x + min(phi) and x - min(phi) are the slab's extremes exactly.
+                const LeafT &leaf = *leaves[l];
+                const float *d = leaf.buffer().data();
+                const auto &mask = leaf.getValueMask();
+                float low[8];
+                std::fill(low, low + 8, 0.0f);
+                for (int w = 0; w < 8; ++w) {  // mask word w: the voxels with local x = w
+                    for (uint64_t bits = mask.template getWord<uint64_t>(w); bits;
+                         bits &= bits - 1) {
+                        const int n = __builtin_ctzll(bits);
+                        const int slab = axis == 0 ? w : axis == 1 ? n >> 3 : n & 7;
+                        low[slab] = std::min(low[slab], d[64 * w + n]);
+                    }
+                }
+                for (int s = 0; s < 8; ++s) {
+                    if (!(low[s] < 0.0f)) continue;
+                    const double x = double(leaf.origin()[axis] + s) * h;
+                    acc.first = std::min(acc.first, x + double(low[s]));
+                    acc.second = std::max(acc.second, x - double(low[s]));
+                }
+            }
+            return acc;
+        },
+        [](Range a, const Range &b) {
+            return Range(std::min(a.first, b.first), std::max(a.second, b.second));
+        });
+    out.data()[0] = r.first;
+    out.data()[1] = r.second;
+    return r.first <= r.second;
 }
 
 std::unique_ptr<Buffers> active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves) {

@@ -82,6 +82,10 @@ rust::String grid_name(const Grid &g);
 void set_grid_name(Grid &g, rust::Str name);
 bool identical(const Grid &a, const Grid &b);
 
+// Along axis: min of x + phi and max of x - phi (world units) over the active voxels inside
+// (phi < 0), in out[0], out[1]; false when no active voxel is inside.
+bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out);
+
 // Batched reads (one FFI crossing per batch)
 void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out);
 void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);

@@ -95,6 +95,7 @@ pub(crate) mod bridge {
         fn memory_usage(g: &Grid) -> u64;
         fn index_bbox(g: &Grid, out: &mut [i32]) -> Result<bool>;
         fn has_value_below(g: &Grid, threshold: f32) -> bool;
+        fn surface_extent(g: &Grid, axis: u8, out: &mut [f64]) -> Result<bool>;
         fn grid_name(g: &Grid) -> Result<String>;
         fn set_grid_name(g: Pin<&mut Grid>, name: &str) -> Result<()>;
         fn identical(a: &Grid, b: &Grid) -> Result<bool>;

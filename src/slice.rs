@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
+use crate::ffi::bridge;
 use crate::{Axis, Contour, CrossSection, Error, LevelSetGrid, Polygon, Result};
 
 /// One sliced layer: its plane and its contours.
@@ -75,19 +76,11 @@ impl LevelSetGrid {
     /// estimated from the voxels inside material as x_k + φ_k and x_k − φ_k (exact for faces
     /// normal to the axis). `None` when no voxel is inside.
     pub fn surface_extent(&self, axis: Axis) -> Result<Option<(f64, f64)>> {
-        let h = self.voxel_size();
-        let a = axis.index();
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        self.for_each_active_batch(256, |coords, values| {
-            for (c, &v) in coords.iter().zip(values) {
-                if v < 0.0 {
-                    let x = f64::from(c[a]) * h;
-                    lo = lo.min(x + f64::from(v));
-                    hi = hi.max(x - f64::from(v));
-                }
-            }
-        })?;
-        Ok((lo <= hi).then_some((lo, hi)))
+        // In C++ over the cached leaf array, in parallel: no voxel crosses the bridge.
+        let mut out = [0f64; 2];
+        let found = bridge::surface_extent(self.raw(), axis.index() as u8, &mut out)
+            .map_err(Error::from_cxx)?;
+        Ok(found.then_some((out[0], out[1])))
     }
 
     /// The positions a [`SliceSettings`] asks for, in increasing order.

@@ -140,3 +140,34 @@ fn every_model_slices_validly_along_every_axis() {
         eprintln!("{}: {}", m.file, summary.join(" "));
     }
 }
+
+/// The extent computed in C++ equals the same minimum and maximum taken over the active
+/// voxels read through the batch API, bit for bit, on every axis.
+#[test]
+fn surface_extent_matches_the_active_voxels() {
+    let grids = [
+        LevelSetGrid::demo_part(0.2).unwrap(),
+        LevelSetGrid::sphere(DVec3::new(1.0, -2.0, 0.5), 4.0, 0.1, 3.0).unwrap(),
+    ];
+    for g in &grids {
+        let h = g.voxel_size();
+        for axis in [Axis::X, Axis::Y, Axis::Z] {
+            let a = axis.index();
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            g.for_each_active_batch(64, |coords, values| {
+                for (c, &v) in coords.iter().zip(values) {
+                    if v < 0.0 {
+                        let x = f64::from(c[a]) * h;
+                        lo = lo.min(x + f64::from(v));
+                        hi = hi.max(x - f64::from(v));
+                    }
+                }
+            })
+            .unwrap();
+            assert_eq!(g.surface_extent(axis).unwrap(), Some((lo, hi)), "{axis:?}");
+        }
+    }
+    let sphere = &grids[1];
+    let (lo, hi) = sphere.surface_extent(Axis::Z).unwrap().unwrap();
+    assert!((lo - (0.5 - 4.0)).abs() < 0.02 && (hi - (0.5 + 4.0)).abs() < 0.02);
+}
