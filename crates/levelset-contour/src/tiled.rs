@@ -579,7 +579,15 @@ mod tests {
 
     #[test]
     fn slot_grid_grows_in_any_direction_and_keeps_every_tile() {
-        let keys = [[3, 1], [-40, 2], [7, -9], [0, 300], [-2, -2], [3, 1], [1000, 5]];
+        let keys = [
+            [3, 1],
+            [-40, 2],
+            [7, -9],
+            [0, 300],
+            [-2, -2],
+            [3, 1],
+            [1000, 5],
+        ];
         let mut f = TiledField::new(None);
         for (n, &k) in keys.iter().enumerate() {
             let old = f.insert(k, Tile::Constant(n as f32));
