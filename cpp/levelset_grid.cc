@@ -289,15 +289,16 @@ void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float>
 }
 
 namespace {
-// Runs f(accessor, begin, end) over n points in parallel blocks, one accessor per block:
-// accessors cache tree paths and are not thread-safe, the grid itself is only read.
+// Runs f(begin, end) over n points in blocks of 1024, in parallel; a batch of one block runs
+// on the calling thread, as starting a TBB task would cost more than a few points' work. Each
+// block makes its own accessor: accessors cache tree paths and are not thread-safe, the grid
+// itself is only read.
 template <typename F>
-void parallel_points(const FloatGrid &grid, size_t n, F f) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
-                      [&](const tbb::blocked_range<size_t> &r) {
-                          ReadAccessor acc(grid.constTree());
-                          f(acc, r.begin(), r.end());
-                      });
+void for_point_blocks(size_t n, F f) {
+    constexpr size_t kBlock = 1024;
+    if (n <= kBlock) return f(size_t(0), n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock),
+                      [&](const tbb::blocked_range<size_t> &r) { f(r.begin(), r.end()); });
 }
 }  // namespace
 
@@ -331,7 +332,8 @@ void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
     const auto &x = grid.transform();
     const double *xyz = points.data();
     double *o = out.data();
-    parallel_points(grid, out.size(), [&](auto &acc, size_t begin, size_t end) {
+    for_point_blocks(out.size(), [&](size_t begin, size_t end) {
+        ReadAccessor acc(grid.constTree());
         for (size_t i = begin; i < end; ++i) {
             const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
             o[i] = box_sample(acc, p);
@@ -424,12 +426,11 @@ void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice
     const FloatGrid &grid = G(g);
     const auto &x = grid.transform();
     const double inv2h = 0.5 / x.voxelSize()[0];
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, out.size() / 3, 1024),
-                      [&](const tbb::blocked_range<size_t> &r) {
+    for_point_blocks(out.size() / 3, [&](size_t begin, size_t end) {
         LeafCache leaves(grid.constTree());
         float b[4][4][4];
         Coord last(std::numeric_limits<int>::min());
-        for (size_t n = r.begin(); n < r.end(); ++n) {
+        for (size_t n = begin; n < end; ++n) {
             const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
             const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
             const Vec3d f = p - c.asVec3d();
