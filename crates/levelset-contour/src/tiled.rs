@@ -447,13 +447,16 @@ impl TiledField {
             })
             .collect();
         let [w, h] = self.size;
-        // Kind of the tile at slot (x, y) of the grid, for x, y one beyond it on either side.
-        let kind_at = |x: usize, y: usize| -> Option<Kind> {
+        // Index of the tile at slot (x - 1, y - 1) of the grid, so that x, y may reach one slot
+        // beyond the grid on either side.
+        let tile_at = |x: usize, y: usize| -> Option<usize> {
             let x = x.checked_sub(1).filter(|&x| x < w)?;
             let y = y.checked_sub(1).filter(|&y| y < h)?;
             let n = self.slots[y * w + x];
-            (n != 0).then(|| kinds[n as usize - 1])
+            (n != 0).then(|| n as usize - 1)
         };
+        let kind_at = |x: usize, y: usize| tile_at(x, y).map(|t| kinds[t]);
+        let bits_at = |x: usize, y: usize| tile_at(x, y).map_or(absent_bits, |t| masks[t]);
         let mut flat = Vec::new();
         for y in 0..h {
             let ty = self.origin[1] + y as i32;
@@ -463,17 +466,9 @@ impl TiledField {
                 }
                 let tx = self.origin[0] + x as i32;
                 let kind = kinds[n as usize - 1];
-                // windows[dy][dx]: the tile at (tx + dx - 1, ty + dy - 1); slots shifted by one.
+                // windows[dy][dx]: the tile at (tx + dx - 1, ty + dy - 1).
                 let windows: [[Option<Kind>; 3]; 3] =
                     std::array::from_fn(|dy| std::array::from_fn(|dx| kind_at(x + dx, y + dy)));
-                let bits_at = |x: usize, y: usize| {
-                    let x = x.checked_sub(1).filter(|&x| x < w);
-                    let y = y.checked_sub(1).filter(|&y| y < h);
-                    match x.zip(y).map(|(x, y)| self.slots[y * w + x]) {
-                        Some(n) if n != 0 => masks[n as usize - 1],
-                        _ => absent_bits,
-                    }
-                };
                 match kind {
                     Kind::Dense(side) => match level {
                         None => self.dense_tile_cells(tx, ty, f),
