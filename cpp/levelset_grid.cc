@@ -119,24 +119,30 @@ int axis_v(int a) { return (a + 2) % 3; }
 
 // Calls f(leaf, origin) for every leaf of `node` whose extent along `axis` contains index
 // plane k, descending only into the children in that plane: the cost grows with the nodes the
-// plane cuts.
+// plane cuts. The child mask is tested at offsets stepped by strides (offset = x N^2 + y N + z),
+// with no coordinate arithmetic until a child is found.
 template <typename NodeT, typename F>
 void visit_plane_leaves(const NodeT &node, int axis, int k, F &f) {
     using ChildT = typename NodeT::ChildNodeType;
     constexpr int N = 1 << NodeT::LOG2DIM;
-    const Coord o = node.origin();
-    Coord c;
-    c[axis] = o[axis] + ((k - o[axis]) / int(ChildT::DIM)) * int(ChildT::DIM);
+    constexpr int D = int(ChildT::DIM);
+    const int stride[3] = {N * N, N, 1};
     const int u = axis_u(axis), v = axis_v(axis);
+    const Coord o = node.origin();
+    const int ia = (k - o[axis]) / D;  // the plane's child index along the axis
+    const auto &mask = node.getChildMask();
     for (int i = 0; i < N; ++i) {
-        c[u] = o[u] + i * int(ChildT::DIM);
+        const int row = ia * stride[axis] + i * stride[u];
         for (int j = 0; j < N; ++j) {
-            c[v] = o[v] + j * int(ChildT::DIM);
-            const openvdb::Index n = NodeT::coordToOffset(c);
-            if (!node.isChildMaskOn(n)) continue;
+            const openvdb::Index n = openvdb::Index(row + j * stride[v]);
+            if (!mask.isOn(n)) continue;
             const ChildT *child = node.getTable()[n].getChild();
             if constexpr (std::is_same_v<ChildT, LeafT>) {
-                f(*child, c);  // the origin, known here without touching the leaf's memory
+                Coord c;  // the origin, known here without touching the leaf's memory
+                c[axis] = o[axis] + ia * D;
+                c[u] = o[u] + i * D;
+                c[v] = o[v] + j * D;
+                f(*child, c);
             } else {
                 visit_plane_leaves(*child, axis, k, f);
             }
