@@ -16,6 +16,21 @@ fn lsg(args: &[&str]) -> Output {
         .expect("the lsg binary runs")
 }
 
+/// Runs lsg and asserts that it succeeded, showing its stderr otherwise.
+fn lsg_ok(args: &[&str]) -> Output {
+    let out = lsg(args);
+    assert!(
+        out.status.success(),
+        "lsg {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
 /// A fresh directory under the target's temp dir, removed first if it exists.
 fn scratch(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("lsg-cli-{name}"));
@@ -115,12 +130,7 @@ fn assert_one_line_error(out: &Output) {
 #[test]
 fn demo_writes_its_files() {
     let dir = scratch("demo");
-    let out = lsg(&["demo", "--out", dir.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = lsg_ok(&["demo", "--out", dir.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     for figure in [
         "voxel size:",
@@ -141,19 +151,17 @@ fn demo_writes_its_files() {
         assert!(dir.join(f).is_file(), "{f} missing");
         assert!(!dir.join(format!("{f}.partial")).exists());
     }
-    let v: Value =
-        serde_json::from_slice(&std::fs::read(dir.join("slices.json")).unwrap()).unwrap();
+    let v: Value = read_json(&dir.join("slices.json"));
     let (layers, rings) = check_slice_json(&v, "z");
     assert_eq!(layers, 60); // 18 mm at 0.3 mm
     assert!(rings >= layers);
-    let p: Value = serde_json::from_slice(&std::fs::read(dir.join("path.json")).unwrap()).unwrap();
+    let p: Value = read_json(&dir.join("path.json"));
     assert_eq!(p["axis"], "y");
     assert_eq!(p["layers"].as_array().unwrap().len(), 41); // y = -20..20 every 1 mm
     let svg = std::fs::read_to_string(dir.join("slices.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("class=\"hole\"") && svg.contains("scale-bar"));
     // The .vdb reads back.
-    let info = lsg(&["info", dir.join("demo.vdb").to_str().unwrap()]);
-    assert!(info.status.success());
+    let info = lsg_ok(&["info", dir.join("demo.vdb").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&info.stdout).contains("demo_part"));
 }
 
@@ -162,7 +170,7 @@ fn slice_stl_rings_are_closed_and_wound() {
     let dir = scratch("slice");
     let stl = cylinder_stl(&dir);
     let json = dir.join("c.json");
-    let out = lsg(&[
+    lsg_ok(&[
         "slice",
         stl.to_str().unwrap(),
         "--step",
@@ -170,12 +178,7 @@ fn slice_stl_rings_are_closed_and_wound() {
         "-o",
         json.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let v: Value = read_json(&json);
     let (layers, rings) = check_slice_json(&v, "z");
     assert_eq!(layers, 20);
     assert_eq!(rings, 20);
@@ -192,7 +195,7 @@ fn slice_stl_rings_are_closed_and_wound() {
         );
     }
     // --every and --from/--to; to stdout, quiet on stderr when piped.
-    let out = lsg(&[
+    let out = lsg_ok(&[
         "slice",
         stl.to_str().unwrap(),
         "--every",
@@ -218,7 +221,7 @@ fn slice_stl_rings_are_closed_and_wound() {
     assert_eq!(pos.len(), 4, "{pos:?}"); // 2, 4, 6, 8
                                          // SVG by extension.
     let svg = dir.join("c.svg");
-    let out = lsg(&[
+    lsg_ok(&[
         "slice",
         stl.to_str().unwrap(),
         "--step",
@@ -226,7 +229,6 @@ fn slice_stl_rings_are_closed_and_wound() {
         "-o",
         svg.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.matches("class=\"layer\"").count() == 10);
 }
@@ -238,11 +240,6 @@ fn slice_calibration_cube_when_available() {
     };
     let cube = Path::new(&models).join("calibration_cube.stl");
     let out = lsg(&["slice", cube.to_str().unwrap(), "--step", "0.3"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let (layers, _) = check_slice_json(&v, "z");
     assert_eq!(layers, 67);
@@ -253,7 +250,7 @@ fn convert_then_info() {
     let dir = scratch("convert");
     let stl = cylinder_stl(&dir);
     let vdb = dir.join("c.vdb");
-    let out = lsg(&[
+    lsg_ok(&[
         "convert",
         stl.to_str().unwrap(),
         vdb.to_str().unwrap(),
@@ -262,18 +259,8 @@ fn convert_then_info() {
         "--half-width",
         "2",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(vdb.is_file());
-    let out = lsg(&["info", vdb.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = lsg_ok(&["info", vdb.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("voxel size:     0.25"), "{text}");
     assert!(text.contains("half width:     2 voxels"), "{text}");
@@ -286,7 +273,7 @@ fn convert_then_info() {
     ] {
         assert!(text.contains(figure), "{text}");
     }
-    let out = lsg(&["info", stl.to_str().unwrap()]);
+    let out = lsg_ok(&["info", stl.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("triangles:      256") && text.contains("closed:         yes"),
@@ -294,11 +281,6 @@ fn convert_then_info() {
     );
     // Slicing the .vdb works too.
     let out = lsg(&["slice", vdb.to_str().unwrap(), "--step", "1"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(check_slice_json(&v, "z").0 >= 9);
 }
@@ -352,7 +334,7 @@ fn path_formats() {
     let stl = cylinder_stl(&dir);
     let s = stl.to_str().unwrap();
     let json = dir.join("p.json");
-    let out = lsg(&[
+    lsg_ok(&[
         "path",
         s,
         "--axis",
@@ -362,12 +344,7 @@ fn path_formats() {
         "-o",
         json.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let v: Value = read_json(&json);
     assert_eq!(
         keys(&v),
         BTreeSet::from(["axis", "voxel_size", "tool_axis", "max_angle_deg", "layers"])
@@ -403,7 +380,7 @@ fn path_formats() {
     }
     assert!(points > 0);
     // CSV to stdout.
-    let out = lsg(&[
+    let out = lsg_ok(&[
         "path",
         s,
         "--format",
@@ -413,11 +390,6 @@ fn path_formats() {
         "--max-angle",
         "30",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,segment,section"));
@@ -432,12 +404,7 @@ fn path_formats() {
     );
     // SVG by extension.
     let svg = dir.join("p.svg");
-    let out = lsg(&["path", s, "--simplify", "0.05", "-o", svg.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    lsg_ok(&["path", s, "--simplify", "0.05", "-o", svg.to_str().unwrap()]);
     let text = std::fs::read_to_string(&svg).unwrap();
     for class in [
         "class=\"path\"",
