@@ -21,7 +21,9 @@
 #include <algorithm>
 #include <array>
 #include <unordered_map>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -100,10 +102,18 @@ openvdb::math::Transform::Ptr transform_for(double voxel_size) {
 // Sections assume the project's convention: voxel (i,j,k) is centred at (i,j,k)*h.
 void check_transform(const FloatGrid &g) {
     const auto &x = g.transform();
+    const double h = x.voxelSize()[0];
     const Vec3d o = x.indexToWorld(Vec3d(0, 0, 0));
-    if (!x.isLinear() || !x.hasUniformScale() || o.length() > 1e-12 * x.voxelSize()[0]) {
+    // Also no rotation: each index axis maps onto the same world axis, scaled by h.
+    const auto aligned = [&](int a) {
+        Vec3d e(0.0), w(0.0);
+        e[a] = 1.0, w[a] = h;
+        return (x.indexToWorld(e) - o - w).length() < 1e-9 * h;
+    };
+    if (!x.isLinear() || !x.hasUniformScale() || !aligned(0) || !aligned(1) || !aligned(2) ||
+        o.length() > 1e-12 * h) {
         throw openvdb::ValueError(
-            "grid transform is not a uniform scale without offset (voxel (i,j,k) must be "
+            "grid transform is not an axis-aligned uniform scale without offset (voxel (i,j,k) must be "
             "centred at (i,j,k)*h)");
     }
 }
@@ -308,6 +318,13 @@ void for_point_blocks(size_t n, F f) {
 }
 }  // namespace
 
+// Whether index-space coordinates fit the integer voxel grid with room for a stencil (NaN does
+// not): converting anything else to int would be undefined.
+inline bool in_index_range(const Vec3d &p) {
+    constexpr double kLimit = 1 << 30;
+    return std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit;
+}
+
 // BoxSampler::sample, bitwise the same, with the eight corner values read straight from the
 // leaf buffer when one leaf holds them all (7 samples in 8 along each axis) instead of eight
 // accessor look-ups.
@@ -342,141 +359,194 @@ void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
         ReadAccessor acc(grid.constTree());
         for (size_t i = begin; i < end; ++i) {
             const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-            o[i] = box_sample(acc, p);
+            if (in_index_range(p)) {
+                o[i] = box_sample(acc, p);
+            } else {
+                // Far outside every leaf the background holds; a non-finite point has no value.
+                o[i] = std::isfinite(p[0] + p[1] + p[2]) ? double(grid.background())
+                                                         : std::numeric_limits<double>::quiet_NaN();
+            }
         }
     });
 }
 
-// Leaf data by leaf origin for a run of nearby points. A block straddles up to eight leaves,
-// and the accessor caches only one, so most of its probes would descend the tree again; the
-// leaves around consecutive contour points stay the same, and a direct-mapped table of the
-// 4x4x4 leaves around them answers those probes at once.
+// Leaf values by leaf origin for a run of nearby points. A block straddles up to eight
+// leaves, and the accessor caches only one, so most of its probes would descend the tree
+// again; the leaves around consecutive contour points stay the same, and a direct-mapped table
+// of the 4x4x4 leaves around them answers those probes at once.
 class LeafCache {
 public:
     explicit LeafCache(const FloatTree &tree) : acc_(tree) {
-        for (auto &e : table_) e.origin = Coord(1);  // never a leaf origin
+        // Only the keys are set up front (the values are written on a miss): a one-point
+        // batch must not pay for more.
+        std::fill(&keys_[0][0], &keys_[0][0] + 3 * 64, 1);  // 1 is never a leaf origin
     }
-    // Values of the leaf holding a voxel: data[offset & mask]. A region without a leaf (a tile
-    // or the background) is one constant: mask 0 over a single value.
-    struct Entry {
-        Coord origin;
-        const float *data;
-        openvdb::Index mask;
-        float value;
-    };
-    const Entry &get(const Coord &c) {
+    // The 512 values (x, y, z) at 64x + 8y + z of the leaf holding voxel c. A region without a
+    // leaf (a tile or the background) is one constant: a buffer of 512 copies of it, so that
+    // callers index every region alike.
+    // Inlined: as a call it took a third of the gradient kernel's time.
+    __attribute__((always_inline)) const float *get(const Coord &c) {
+        const int slot = ((c[0] >> 3) & 3) | ((c[1] >> 3) & 3) << 2 | ((c[2] >> 3) & 3) << 4;
+        const int32_t *key = keys_[slot];
         const Coord origin(c[0] & ~7, c[1] & ~7, c[2] & ~7);
-        Entry &e = table_[((c[0] >> 3) & 3) | ((c[1] >> 3) & 3) << 2 | ((c[2] >> 3) & 3) << 4];
-        if (e.origin != origin) {
-            e.origin = origin;
-            if (const LeafT *leaf = acc_.probeConstLeaf(origin)) {
-                e.data = leaf->buffer().data();
-                e.mask = LeafT::SIZE - 1;
-            } else {
-                e.value = acc_.getValue(origin);
-                e.data = &e.value;
-                e.mask = 0;
-            }
-        }
-        return e;
+        if (key[0] != origin[0] || key[1] != origin[1] || key[2] != origin[2]) load(slot, origin);
+        return data_[slot];
     }
 
 private:
+    __attribute__((noinline)) void load(int slot, const Coord &origin) {
+        std::copy(origin.data(), origin.data() + 3, keys_[slot]);
+        if (const LeafT *leaf = acc_.probeConstLeaf(origin)) {
+            data_[slot] = leaf->buffer().data();
+            return;
+        }
+        // A level set has few distinct tile values (the two backgrounds): one buffer each.
+        const float v = acc_.getValue(origin);
+        auto it = std::find_if(constants_.begin(), constants_.end(),
+                               [&](const auto &b) { return b[0] == v; });
+        if (it == constants_.end()) {
+            constants_.emplace_back(new float[LeafT::SIZE]);
+            std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
+            it = constants_.end() - 1;
+        }
+        data_[slot] = it->get();
+    }
+
     ReadAccessor acc_;
-    Entry table_[64];
+    int32_t keys_[64][3];  // leaf origin per slot
+    const float *data_[64];
+    std::vector<std::unique_ptr<float[]>> constants_;
 };
 
-// The 32 voxels of the 4x4x4 block from lo that the gradient stencil reads: the cell's 2x2x2
-// corners (block indices 1..2) extended by one voxel both ways along each axis.
-template <typename F>
-inline void for_each_stencil_voxel(F f) {
-    for (int j = 1; j < 3; ++j)
-        for (int k = 1; k < 3; ++k) {
-            f(0, j, k), f(3, j, k);
-            f(j, 0, k), f(j, 3, k);
-            f(j, k, 0), f(j, k, 3);
-        }
-    for (int i = 1; i < 3; ++i)
-        for (int j = 1; j < 3; ++j)
-            for (int k = 1; k < 3; ++k) f(i, j, k);
+// Four floats, one SIMD register (GCC/Clang vector extension: SSE on x86-64, NEON on ARM).
+typedef float v4f __attribute__((vector_size(16)));
+typedef int v4i __attribute__((vector_size(16)));
+
+inline v4f load4(const float *p) {
+    v4f v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
 }
 
-// Central differences of trilinear samples one voxel apart, at a point whose cell starts at
-// block index (1,1,1), with fractions f. Trilinear interpolation commutes with shifts, so this
-// is the trilinear interpolation of the cell corners' central differences.
-inline Vec3d stencil_gradient(const float (&b)[4][4][4], const Vec3d &f) {
-    double d[2][2][2][3];
-    for (int i = 0; i < 2; ++i)
-        for (int j = 0; j < 2; ++j)
-            for (int k = 0; k < 2; ++k) {
-                d[i][j][k][0] = double(b[i + 2][j + 1][k + 1]) - double(b[i][j + 1][k + 1]);
-                d[i][j][k][1] = double(b[i + 1][j + 2][k + 1]) - double(b[i + 1][j][k + 1]);
-                d[i][j][k][2] = double(b[i + 1][j + 1][k + 2]) - double(b[i + 1][j + 1][k]);
-            }
-    Vec3d g;
-    for (int c = 0; c < 3; ++c) {
-        const auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
-        const double x00 = lerp(d[0][0][0][c], d[1][0][0][c], f[0]);
-        const double x10 = lerp(d[0][1][0][c], d[1][1][0][c], f[0]);
-        const double x01 = lerp(d[0][0][1][c], d[1][0][1][c], f[0]);
-        const double x11 = lerp(d[0][1][1][c], d[1][1][1][c], f[0]);
-        g[c] = lerp(lerp(x00, x10, f[1]), lerp(x01, x11, f[1]), f[2]);
+// Index-space distance below which a point counts as on a voxel plane.
+constexpr double kSnap = 1e-9;
+
+// The twelve z-rows of four that the gradient stencil of a cell reads, R[i][j][k] = voxel
+// lo + (i, j, k) (the four corner rows are not read). P[a][b][d]: the leaf values on side a,
+// b, d of the leaf boundaries along x, y, z; ox, oy: per block index the side and the offset
+// within the leaf. Shift S > 0: the rows cross the z boundary, lanes S.. of the concatenation
+// of z = 4..7 of the first leaf and z = 0..3 of the second.
+template <int S>
+inline void gather_rows(v4f (&R)[4][4], const float *const (&P)[2][2][2], const int (&xs)[4],
+                        const int (&ox)[4], const int (&ys)[4], const int (&oy)[4], int l2) {
+    const auto row = [&](int i, int j) __attribute__((always_inline)) {
+        const float *const *p = P[xs[i]][ys[j]];
+        const int o = ox[i] + oy[j];
+        if constexpr (S == 0) {
+            R[i][j] = load4(p[0] + o + l2);
+        } else {
+            R[i][j] = __builtin_shuffle(load4(p[0] + o + 4), load4(p[1] + o),
+                                        v4i{S, S + 1, S + 2, S + 3});
+        }
+    };
+    for (int t = 1; t < 3; ++t) {
+        row(0, t), row(3, t), row(t, 0), row(t, 3), row(t, 1), row(t, 2);
     }
-    return g;
+}
+
+// The index-space gradient (per voxel) at points, by central differences of trilinear samples
+// one voxel apart. Trilinear interpolation commutes with shifts, so that is the trilinear
+// interpolation of the cell corners' central differences, which read 32 voxels of the 4x4x4
+// block around the cell: gathered as z-rows of four, one vector load each, the differences
+// taken on whole rows. Calls out(n, gradient) for each point n; points off the index range get
+// NaN (non-finite input) or zero (far outside every leaf: the background is constant there).
+template <typename Out>
+void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
+    const FloatGrid &grid = G(g);
+    const double inv_h = 1.0 / grid.voxelSize()[0];  // as OpenVDB's scale map: check_transform
+    for_point_blocks(count, [&](size_t begin, size_t end) {
+        LeafCache leaves(grid.constTree());
+        v4f R[4][4];
+        Coord last(std::numeric_limits<int>::min());
+        for (size_t n = begin; n < end; ++n) {
+            const Vec3d p(xyz[3 * n] * inv_h, xyz[3 * n + 1] * inv_h, xyz[3 * n + 2] * inv_h);
+            if (!in_index_range(p)) {
+                const bool finite = std::isfinite(p[0] + p[1] + p[2]);
+                out(n, Vec3d(finite ? 0.0 : std::numeric_limits<double>::quiet_NaN()));
+                continue;
+            }
+            Coord c;
+            float f[3];
+            for (int a = 0; a < 3; ++a) {
+                // Within kSnap of a voxel plane counts as on it: contour points lie on voxel
+                // lines up to rounding, and are then read from one cell, not two.
+                c[a] = int(std::floor(p[a] + kSnap));
+                const double t = p[a] - c[a];
+                f[a] = t > kSnap ? float(t) : 0.0f;
+            }
+            const Coord lo = c - Coord(1);
+            if (lo != last) {
+                // Consecutive contour points often share a cell: then the rows are already read.
+                last = lo;
+                const int l[3] = {lo[0] & 7, lo[1] & 7, lo[2] & 7};
+                const float *P[2][2][2];
+                for (int a = 0; a < 2; ++a)
+                    for (int b = 0; b < 2; ++b)
+                        for (int d = 0; d < 2; ++d) {
+                            // Only the leaves the block reaches (2.6 of 8 on average).
+                            const bool reached = (!a || l[0] > 4) && (!b || l[1] > 4) &&
+                                                 (!d || l[2] > 4);
+                            P[a][b][d] = reached ? leaves.get(lo + Coord(3 * a, 3 * b, 3 * d))
+                                                 : nullptr;
+                        }
+                int xs[4], ox[4], ys[4], oy[4];
+                for (int t = 0; t < 4; ++t) {
+                    xs[t] = (l[0] + t) >> 3, ox[t] = 64 * ((l[0] + t) & 7);
+                    ys[t] = (l[1] + t) >> 3, oy[t] = 8 * ((l[1] + t) & 7);
+                }
+                switch (l[2] > 4 ? l[2] - 4 : 0) {
+                    case 0: gather_rows<0>(R, P, xs, ox, ys, oy, l[2]); break;
+                    case 1: gather_rows<1>(R, P, xs, ox, ys, oy, l[2]); break;
+                    case 2: gather_rows<2>(R, P, xs, ox, ys, oy, l[2]); break;
+                    default: gather_rows<3>(R, P, xs, ox, ys, oy, l[2]); break;
+                }
+            }
+            const float fx = f[0], fy = f[1], fz = f[2];
+            const float gx = 1 - fx, gy = 1 - fy, gz = 1 - fz;
+            // Lanes 1 and 2 (the cell's z corners) of the x and y differences.
+            const v4f X = gy * (gx * (R[2][1] - R[0][1]) + fx * (R[3][1] - R[1][1])) +
+                          fy * (gx * (R[2][2] - R[0][2]) + fx * (R[3][2] - R[1][2]));
+            const v4f Y = gx * (gy * (R[1][2] - R[1][0]) + fy * (R[1][3] - R[1][1])) +
+                          fx * (gy * (R[2][2] - R[2][0]) + fy * (R[2][3] - R[2][1]));
+            // The cell's four z-rows interpolated in x and y; z differences within the row.
+            const v4f S = gx * (gy * R[1][1] + fy * R[1][2]) + fx * (gy * R[2][1] + fy * R[2][2]);
+            out(n, Vec3d(gz * X[1] + fz * X[2], gz * Y[1] + fz * Y[2],
+                         gz * (S[2] - S[0]) + fz * (S[3] - S[1])));
+        }
+    });
 }
 
 void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> out) {
     require(points.size() == out.size() && points.size() % 3 == 0, "gradient sizes");
-    const double *xyz = points.data();
+    const double inv2h = 0.5 / G(g).voxelSize()[0];
     double *o = out.data();
-    const FloatGrid &grid = G(g);
-    const auto &x = grid.transform();
-    const double inv2h = 0.5 / x.voxelSize()[0];
-    for_point_blocks(out.size() / 3, [&](size_t begin, size_t end) {
-        LeafCache leaves(grid.constTree());
-        float b[4][4][4];
-        Coord last(std::numeric_limits<int>::min());
-        for (size_t n = begin; n < end; ++n) {
-            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * n], xyz[3 * n + 1], xyz[3 * n + 2]));
-            const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
-            const Vec3d f = p - c.asVec3d();
-            const Coord lo = c - Coord(1);
-            const auto &e = leaves.get(lo);
-            if (lo == last) {
-                // Consecutive contour points often share a cell: the voxels are already read.
-            } else if ((lo[0] & 7) <= 4 && (lo[1] & 7) <= 4 && (lo[2] & 7) <= 4 && e.mask != 0) {
-                // The block lies in one leaf: fixed offsets from its first voxel.
-                const float *d = e.data + LeafT::coordToOffset(lo);
-                for_each_stencil_voxel(
-                    [&](int i, int j, int k) { b[i][j][k] = d[64 * i + 8 * j + k]; });
-            } else {
-                // Up to two leaves along each axis: per axis, which one and where in it. Only
-                // the leaves the block reaches are looked up (2.6 on average, not 8).
-                int side[3][4], local[3][4], split[3];
-                for (int a = 0; a < 3; ++a) {
-                    split[a] = (lo[a] & 7) > 4;
-                    for (int t = 0; t < 4; ++t) {
-                        side[a][t] = ((lo[a] + t) & ~7) != (lo[a] & ~7);
-                        local[a][t] = (lo[a] + t) & 7;
-                    }
-                }
-                const LeafCache::Entry *ent[2][2][2];
-                for (int i = 0; i <= split[0]; ++i)
-                    for (int j = 0; j <= split[1]; ++j)
-                        for (int k = 0; k <= split[2]; ++k)
-                            ent[i][j][k] = &leaves.get(lo + Coord(3 * i, 3 * j, 3 * k));
-                for_each_stencil_voxel([&](int i, int j, int k) {
-                    const LeafCache::Entry *q = ent[side[0][i]][side[1][j]][side[2][k]];
-                    const int at = 64 * local[0][i] + 8 * local[1][j] + local[2][k];
-                    b[i][j][k] = q->data[at & q->mask];
-                });
-            }
-            last = lo;
-            const Vec3d grad = stencil_gradient(b, f);
-            o[3 * n + 0] = grad[0] * inv2h;
-            o[3 * n + 1] = grad[1] * inv2h;
-            o[3 * n + 2] = grad[2] * inv2h;
-        }
+    index_gradients(g, points.data(), out.size() / 3, [=](size_t n, const Vec3d &d) {
+        for (int a = 0; a < 3; ++a) o[3 * n + a] = d[a] * inv2h;
+    });
+}
+
+void normal_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> normals,
+                  rust::Slice<double> magnitudes) {
+    require(points.size() == normals.size() && points.size() == 3 * magnitudes.size(),
+            "normal sizes");
+    const double inv2h = 0.5 / G(g).voxelSize()[0];
+    double *o = normals.data(), *m = magnitudes.data();
+    index_gradients(g, points.data(), magnitudes.size(), [=](size_t n, const Vec3d &d) {
+        const double len = d.length();
+        // A zero gradient has no direction: the zero vector. NaN (a non-finite point) stays NaN.
+        const double s = len > 0 ? 1 / len : 0;
+        for (int a = 0; a < 3; ++a) o[3 * n + a] = d[a] * s;
+        m[n] = len * inv2h;
     });
 }
 

@@ -90,6 +90,9 @@ bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out);
 void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out);
 void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
 void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
+// Unit gradients (zero where the gradient is zero) and gradient magnitudes per unit length.
+void normal_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> normals,
+                  rust::Slice<double> magnitudes);
 // Active voxels of leaves [first_leaf, first_leaf + max_leaves): ints = i,j,k triples,
 // floats = values, split = the next leaf index.
 std::unique_ptr<Buffers> active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves);

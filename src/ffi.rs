@@ -103,6 +103,12 @@ pub(crate) mod bridge {
         fn values_at(g: &Grid, ijk: &[i32], out: &mut [f32]) -> Result<()>;
         fn sample_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
         fn gradient_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
+        fn normal_world(
+            g: &Grid,
+            xyz: &[f64],
+            normals: &mut [f64],
+            magnitudes: &mut [f64],
+        ) -> Result<()>;
         fn active_voxels(
             g: &Grid,
             first_leaf: usize,

@@ -331,7 +331,7 @@ impl LevelSetGrid {
     }
 
     /// Trilinear samples of the distance at world points, world units. Runs in parallel
-    /// (TBB), one FFI call for the batch.
+    /// (TBB), one FFI call for the batch. A non-finite point gives NaN.
     pub fn sample(&self, points: &[DVec3]) -> Result<Vec<f64>> {
         let mut out = vec![0f64; points.len()];
         bridge::sample_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;
@@ -340,7 +340,7 @@ impl LevelSetGrid {
 
     /// Gradients of the distance at world points (world frame, per unit length): central
     /// differences of trilinear samples one voxel apart, at the point itself. Near the surface
-    /// |∇φ| ≈ 1; well below 1 means the band is too thin there.
+    /// |∇φ| ≈ 1; well below 1 means the band is too thin there. A non-finite point gives NaN.
     pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
         let mut out = vec![DVec3::ZERO; points.len()];
         bridge::gradient_world(

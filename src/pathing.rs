@@ -360,7 +360,7 @@ impl LevelSetGrid {
     /// apart, one FFI call for the batch, parallel), with |∇φ| returned as a quality figure
     /// (≈ 1 on a good band; well below 1 means the band is too thin at that point, see
     /// [`LevelSetGrid::widened`]). Where the gradient is zero (far from the surface) the
-    /// normal is `DVec3::ZERO` and the magnitude 0.
+    /// normal is `DVec3::ZERO` and the magnitude 0; a non-finite point gives NaN.
     ///
     /// ```
     /// use levelset_grid::LevelSetGrid;
@@ -372,21 +372,16 @@ impl LevelSetGrid {
     /// # Ok::<(), levelset_grid::Error>(())
     /// ```
     pub fn normals(&self, points: &[DVec3]) -> Result<(Vec<DVec3>, Vec<f64>)> {
-        let mut n = self.gradients(points)?;
-        let magnitudes = n
-            .iter_mut()
-            .map(|g| {
-                let m = g.length();
-                if m > 0.0 && m.is_finite() {
-                    *g /= m;
-                    m
-                } else {
-                    *g = DVec3::ZERO;
-                    0.0
-                }
-            })
-            .collect();
-        Ok((n, magnitudes))
+        let mut normals = vec![DVec3::ZERO; points.len()];
+        let mut magnitudes = vec![0.0; points.len()];
+        crate::ffi::bridge::normal_world(
+            self.raw(),
+            crate::grid::dvec3_flat(points),
+            bytemuck::cast_slice_mut(&mut normals),
+            &mut magnitudes,
+        )
+        .map_err(Error::from_cxx)?;
+        Ok((normals, magnitudes))
     }
 
     /// A new grid with the narrow band widened to `half_width_voxels` on both sides

@@ -79,6 +79,93 @@ fn sphere_gradient_is_unit_in_the_band() {
     );
 }
 
+/// The gradient kernel against its definition, central differences of `sample` one voxel
+/// apart, at points of every kind: in the band and across leaf boundaries, on voxel lines,
+/// planes and centres (up to rounding, which the kernel snaps), in the inside tiles and in the
+/// background.
+#[test]
+fn gradients_are_central_differences_of_samples() {
+    let h = 0.1;
+    let g = LevelSetGrid::sphere(DVec3::new(0.31, -0.17, 0.05), 5.0, h, 3.0).unwrap();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pts: Vec<DVec3> = (0..40_000)
+        .map(|i| {
+            let p = DVec3::new(unit(), unit(), unit()) * 14.0 - 7.0;
+            // A quarter each: free, on a voxel line along x, along z, at a voxel centre.
+            let mut q = (p / h).round() * h;
+            match i % 4 {
+                0 => p,
+                1 => {
+                    q.x = p.x;
+                    q
+                }
+                2 => {
+                    q.z = p.z;
+                    q
+                }
+                _ => q,
+            }
+        })
+        .collect();
+    let grad = g.gradients(&pts).unwrap();
+    let mut shifted = Vec::with_capacity(6 * pts.len());
+    for p in &pts {
+        for e in [DVec3::X, DVec3::Y, DVec3::Z] {
+            shifted.extend([*p + e * h, *p - e * h]);
+        }
+    }
+    let s = g.sample(&shifted).unwrap();
+    let mut worst = 0f64;
+    for (i, gr) in grad.iter().enumerate() {
+        let d = &s[6 * i..6 * i + 6];
+        let cd = DVec3::new(d[0] - d[1], d[2] - d[3], d[4] - d[5]) / (2.0 * h);
+        worst = worst.max((*gr - cd).abs().max_element());
+    }
+    assert!(
+        worst < 1e-5,
+        "max |gradient - central difference| = {worst}"
+    );
+    // The points did reach the band, the inside tiles and the background.
+    let bg = g.background() as f64;
+    let d = g.sample(&pts).unwrap();
+    let inside = d.iter().filter(|&&v| v == -bg).count();
+    let outside = d.iter().filter(|&&v| v == bg).count();
+    let band = d.len() - inside - outside;
+    assert!(
+        inside > 1000 && outside > 1000 && band > 1000,
+        "{inside} inside, {outside} outside, {band} in the band"
+    );
+}
+
+/// Points off the voxel grid's range: non-finite ones give NaN, far finite ones the
+/// background (a zero gradient, no normal).
+#[test]
+fn non_finite_and_far_points() {
+    let g = LevelSetGrid::sphere(DVec3::ZERO, 2.0, 0.1, 3.0).unwrap();
+    let pts = [
+        DVec3::new(f64::NAN, 0.0, 0.0),
+        DVec3::new(0.0, f64::INFINITY, 0.0),
+        DVec3::splat(1e300),
+        DVec3::new(-1e12, 0.0, 3.0),
+    ];
+    let s = g.sample(&pts).unwrap();
+    let grad = g.gradients(&pts).unwrap();
+    let (n, mag) = g.normals(&pts).unwrap();
+    for i in 0..2 {
+        assert!(s[i].is_nan() && grad[i].is_nan() && n[i].is_nan() && mag[i].is_nan());
+    }
+    for i in 2..4 {
+        assert_eq!(s[i], g.background() as f64);
+        assert_eq!((grad[i], n[i], mag[i]), (DVec3::ZERO, DVec3::ZERO, 0.0));
+    }
+}
+
 #[test]
 fn box_centre_faces_and_gradient() {
     let h = 0.2;
