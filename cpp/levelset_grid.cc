@@ -42,6 +42,47 @@ using LeafT = FloatTree::LeafNodeType;
 // to be notified of.
 using ReadAccessor = openvdb::tree::ValueAccessor<const FloatTree, /*IsSafe=*/false>;
 
+// Leaf values by leaf origin, in one open-addressing table. A point kernel that changes leaf
+// finds the values here in one probe of a compact table, where the tree would lead through
+// the internal nodes to the leaf node and only then to its buffer: two cache misses more.
+class LeafIndex {
+public:
+    explicit LeafIndex(const std::vector<const LeafT *> &leaves) {
+        size_t n = 16;
+        while (n < 2 * leaves.size()) n *= 2;
+        slots_.resize(n);
+        mask_ = n - 1;
+        for (const LeafT *leaf : leaves) {
+            const Coord o = leaf->origin();
+            size_t i = hash(o);
+            while (slots_[i].data) i = (i + 1) & mask_;
+            slots_[i] = {o[0], o[1], o[2], leaf->buffer().data()};
+        }
+    }
+    // The values of the leaf at `origin` (a multiple of 8), or null where there is no leaf.
+    const float *find(const Coord &origin) const {
+        for (size_t i = hash(origin);; i = (i + 1) & mask_) {
+            const Slot &s = slots_[i];
+            if (!s.data || (s.x == origin[0] && s.y == origin[1] && s.z == origin[2]))
+                return s.data;
+        }
+    }
+
+private:
+    struct Slot {
+        int32_t x, y, z;
+        const float *data;
+    };
+    size_t hash(const Coord &o) const {
+        const uint64_t h = uint64_t(uint32_t(o[0] >> 3)) * 0x9E3779B97F4A7C15ull ^
+                           uint64_t(uint32_t(o[1] >> 3)) * 0xC2B2AE3D27D4EB4Full ^
+                           uint64_t(uint32_t(o[2] >> 3)) * 0x165667B19E3779F9ull;
+        return size_t(h >> 32) & mask_;
+    }
+    std::vector<Slot> slots_;
+    size_t mask_ = 0;
+};
+
 struct Grid::Impl {
     explicit Impl(FloatGrid::Ptr g) : grid(std::move(g)) {}
     FloatGrid::Ptr grid;
@@ -56,6 +97,15 @@ struct Grid::Impl {
             for (auto it = grid->tree().cbeginLeaf(); it; ++it) leaves.push_back(it.getLeaf());
         });
         return leaves;
+    }
+
+    // Built on first use, like the leaf array.
+    mutable std::once_flag index_once;
+    mutable std::unique_ptr<LeafIndex> index;
+
+    const LeafIndex &leaf_index() const {
+        std::call_once(index_once, [this] { index = std::make_unique<LeafIndex>(leaf_array()); });
+        return *index;
     }
 };
 
@@ -376,7 +426,7 @@ void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
 // of the 4x4x4 leaves around them answers those probes at once.
 class LeafCache {
 public:
-    explicit LeafCache(const FloatTree &tree) : acc_(tree) {
+    explicit LeafCache(const Grid &g) : index_(g.impl().leaf_index()), acc_(G(g).constTree()) {
         // Only the keys are set up front (the values are written on a miss): a one-point
         // batch must not pay for more.
         std::fill(&keys_[0][0], &keys_[0][0] + 3 * 64, 1);  // 1 is never a leaf origin
@@ -396,8 +446,8 @@ public:
 private:
     __attribute__((noinline)) void load(int slot, const Coord &origin) {
         std::copy(origin.data(), origin.data() + 3, keys_[slot]);
-        if (const LeafT *leaf = acc_.probeConstLeaf(origin)) {
-            data_[slot] = leaf->buffer().data();
+        if (const float *values = index_.find(origin)) {
+            data_[slot] = values;
             return;
         }
         // A level set has few distinct tile values (the two backgrounds): one buffer each.
@@ -412,7 +462,8 @@ private:
         data_[slot] = it->get();
     }
 
-    ReadAccessor acc_;
+    const LeafIndex &index_;
+    ReadAccessor acc_;     // for the values of the regions without a leaf
     int32_t keys_[64][3];  // leaf origin per slot
     const float *data_[64];
     std::vector<std::unique_ptr<float[]>> constants_;
@@ -465,7 +516,7 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
     const FloatGrid &grid = G(g);
     const double inv_h = 1.0 / grid.voxelSize()[0];  // as OpenVDB's scale map: check_transform
     for_point_blocks(count, [&](size_t begin, size_t end) {
-        LeafCache leaves(grid.constTree());
+        LeafCache leaves(g);
         v4f R[4][4];
         Coord last(std::numeric_limits<int>::min());
         for (size_t n = begin; n < end; ++n) {
