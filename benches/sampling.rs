@@ -6,20 +6,16 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::DVec3;
 use levelset_grid::LevelSetGrid;
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
 
-/// `n` points scattered through the band of a sphere of radius 20 (fixed xorshift sequence).
+/// `n` points scattered through the band of a sphere of radius 20 (fixed seed).
 fn points(n: usize) -> Vec<DVec3> {
-    let mut x = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = move || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = SmallRng::seed_from_u64(1);
     (0..n)
         .map(|_| {
-            let d = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize_or(DVec3::X);
-            d * (19.5 + next())
+            let d = (DVec3::from_array(rng.random()) - 0.5).normalize_or(DVec3::X);
+            d * (19.5 + rng.random::<f64>())
         })
         .collect()
 }

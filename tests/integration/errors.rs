@@ -5,6 +5,8 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 use levelset_grid::{BuildSettings, Error, LevelSetGrid, TriangleMesh};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
 
 use crate::common::{binary_stl, scratch, uv_sphere};
 
@@ -357,16 +359,9 @@ fn missing_vdb_is_an_io_error() {
 
 #[test]
 fn corrupt_vdb_is_a_format_error() {
-    // Random bytes (a fixed xorshift sequence).
-    let mut x = 0x9E37_79B9_7F4A_7C15u64;
-    let noise: Vec<u8> = (0..4096)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x as u8
-        })
-        .collect();
+    // Random bytes (fixed seed).
+    let mut noise = vec![0u8; 4096];
+    SmallRng::seed_from_u64(3).fill_bytes(&mut noise);
     let path = file("vdb-corrupt", "noise.vdb", &noise);
     let e = LevelSetGrid::read_vdb(&path, None).unwrap_err();
     assert!(matches!(e, Error::Format { .. }), "{e:?}");

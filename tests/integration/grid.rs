@@ -2,6 +2,8 @@
 
 use glam::{DVec3, IVec3};
 use levelset_grid::{Error, LevelSetGrid};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
 
 use crate::common::scratch;
 
@@ -87,16 +89,10 @@ fn sphere_gradient_is_unit_in_the_band() {
 fn gradients_are_central_differences_of_samples() {
     let h = 0.1;
     let g = LevelSetGrid::sphere(DVec3::new(0.31, -0.17, 0.05), 5.0, h, 3.0).unwrap();
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut unit = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = SmallRng::seed_from_u64(7);
     let pts: Vec<DVec3> = (0..40_000)
         .map(|i| {
-            let p = DVec3::new(unit(), unit(), unit()) * 14.0 - 7.0;
+            let p = DVec3::from_array(rng.random()) * 14.0 - 7.0;
             // A quarter each: free, on a voxel line along x, along z, at a voxel centre.
             let mut q = (p / h).round() * h;
             match i % 4 {
