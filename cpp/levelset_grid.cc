@@ -471,7 +471,6 @@ private:
 
 // Four floats, one SIMD register (GCC/Clang vector extension: SSE on x86-64, NEON on ARM).
 typedef float v4f __attribute__((vector_size(16)));
-typedef int v4i __attribute__((vector_size(16)));
 
 inline v4f load4(const float *p) {
     v4f v;
@@ -479,14 +478,11 @@ inline v4f load4(const float *p) {
     return v;
 }
 
-// Index-space distance below which a point counts as on a voxel plane.
-constexpr double kSnap = 1e-9;
-
 // The twelve z-rows of four that the gradient stencil of a cell reads, R[i][j][k] = voxel
 // lo + (i, j, k) (the four corner rows are not read). P[a][b][d]: the leaf values on side a,
-// b, d of the leaf boundaries along x, y, z; ox, oy: per block index the side and the offset
-// within the leaf. Shift S > 0: the rows cross the z boundary, lanes S.. of the concatenation
-// of z = 4..7 of the first leaf and z = 0..3 of the second.
+// b, d of the leaf boundaries along x, y, z; xs, ox (ys, oy): per block index along x (y), the
+// side and the offset within the leaf. Shift S > 0: the rows cross the z boundary, and are
+// lanes S.. of z = 4..7 of the first leaf followed by z = 0..3 of the second.
 template <int S>
 inline void gather_rows(v4f (&R)[4][4], const float *const (&P)[2][2][2], const int (&xs)[4],
                         const int (&ox)[4], const int (&ys)[4], const int (&oy)[4], int l2) {
@@ -496,8 +492,8 @@ inline void gather_rows(v4f (&R)[4][4], const float *const (&P)[2][2][2], const 
         if constexpr (S == 0) {
             R[i][j] = load4(p[0] + o + l2);
         } else {
-            R[i][j] = __builtin_shuffle(load4(p[0] + o + 4), load4(p[1] + o),
-                                        v4i{S, S + 1, S + 2, S + 3});
+            R[i][j] = __builtin_shufflevector(load4(p[0] + o + 4), load4(p[1] + o), S, S + 1,
+                                              S + 2, S + 3);
         }
     };
     for (int t = 1; t < 3; ++t) {
@@ -526,15 +522,7 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
                 out(n, Vec3d(finite ? 0.0 : std::numeric_limits<double>::quiet_NaN()));
                 continue;
             }
-            Coord c;
-            float f[3];
-            for (int a = 0; a < 3; ++a) {
-                // Within kSnap of a voxel plane counts as on it: contour points lie on voxel
-                // lines up to rounding, and are then read from one cell, not two.
-                c[a] = int(std::floor(p[a] + kSnap));
-                const double t = p[a] - c[a];
-                f[a] = t > kSnap ? float(t) : 0.0f;
-            }
+            const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
             const Coord lo = c - Coord(1);
             if (lo != last) {
                 // Consecutive contour points often share a cell: then the rows are already read.
@@ -562,7 +550,7 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
                     default: gather_rows<3>(R, P, xs, ox, ys, oy, l[2]); break;
                 }
             }
-            const float fx = f[0], fy = f[1], fz = f[2];
+            const float fx = float(p[0] - c[0]), fy = float(p[1] - c[1]), fz = float(p[2] - c[2]);
             const float gx = 1 - fx, gy = 1 - fy, gz = 1 - fz;
             // Lanes 1 and 2 (the cell's z corners) of the x and y differences.
             const v4f X = gy * (gx * (R[2][1] - R[0][1]) + fx * (R[3][1] - R[1][1])) +
