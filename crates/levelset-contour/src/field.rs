@@ -29,6 +29,12 @@ pub trait ScalarField {
         self.for_each_candidate_cell(f);
     }
 
+    /// About how many cell edges the contours cross, or 0 if unknown: the tracer sizes its
+    /// record of visited crossings with it, rather than growing it step by step.
+    fn crossing_estimate(&self) -> usize {
+        0
+    }
+
     /// Open interval of levels the field represents faithfully (a level set:
     /// `(-background, +background)`); `None` = unbounded.
     fn band(&self) -> Option<(f64, f64)> {

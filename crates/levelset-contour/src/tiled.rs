@@ -519,6 +519,15 @@ impl ScalarField for TiledField {
         self.candidates(Some(level), f);
     }
 
+    /// Eight per dense tile: a contour crosses a tile's 8×8 cells about once per column or row.
+    fn crossing_estimate(&self) -> usize {
+        8 * self
+            .tiles
+            .iter()
+            .filter(|(_, t)| matches!(t, Tile::Dense(_)))
+            .count()
+    }
+
     fn band(&self) -> Option<(f64, f64)> {
         self.band
     }

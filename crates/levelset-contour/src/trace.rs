@@ -104,12 +104,13 @@ pub fn trace(
             return Err(ContourError::LevelOutsideBand { level, lo, hi });
         }
     }
+    let per_set = field.crossing_estimate() / 2;
     let mut tracer = Tracer {
         field,
         level,
         min_area: opts.min_area,
-        horizontal: FxHashSet::default(),
-        vertical: FxHashSet::default(),
+        horizontal: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
+        vertical: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
         queue: VecDeque::new(),
         out: Contours::default(),
     };
