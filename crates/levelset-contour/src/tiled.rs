@@ -519,7 +519,8 @@ impl ScalarField for TiledField {
         self.candidates(Some(level), f);
     }
 
-    /// Eight per dense tile: a contour crosses a tile's 8×8 cells about once per column or row.
+    /// Eight per dense tile: a contour through a tile crosses about one edge per column or
+    /// row (in the slicing benchmarks, larger estimates gained nothing more).
     fn crossing_estimate(&self) -> usize {
         8 * self
             .tiles
