@@ -324,9 +324,9 @@ impl LevelSetGrid {
 
     /// Stored values at voxel indices (active or not), world units. One FFI call per batch.
     pub fn values_at(&self, ijk: &[IVec3]) -> Result<Vec<f32>> {
-        let flat: Vec<i32> = ijk.iter().flat_map(|c| c.to_array()).collect();
         let mut out = vec![0f32; ijk.len()];
-        bridge::values_at(self.raw(), &flat, &mut out).map_err(Error::from_cxx)?;
+        bridge::values_at(self.raw(), bytemuck::cast_slice(ijk), &mut out)
+            .map_err(Error::from_cxx)?;
         Ok(out)
     }
 
