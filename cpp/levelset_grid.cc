@@ -375,62 +375,13 @@ inline bool in_index_range(const Vec3d &p) {
     return std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit;
 }
 
-// BoxSampler::sample, bitwise the same, with the eight corner values read straight from the
-// leaf buffer when one leaf holds them all (7 samples in 8 along each axis) instead of eight
-// accessor look-ups.
-template <typename Acc>
-float box_sample(Acc &acc, const Vec3d &p) {
-    const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
-    const Vec3d uvw = p - c.asVec3d();
-    float d[2][2][2];
-    const bool one_leaf = (c[0] & 7) != 7 && (c[1] & 7) != 7 && (c[2] & 7) != 7;
-    const LeafT *leaf = one_leaf ? acc.probeConstLeaf(c) : nullptr;
-    if (leaf) {
-        const float *v = leaf->buffer().data();
-        const openvdb::Index o = LeafT::coordToOffset(c);
-        for (int i = 0; i < 2; ++i)
-            for (int j = 0; j < 2; ++j)
-                for (int k = 0; k < 2; ++k) d[i][j][k] = v[o + 64 * i + 8 * j + k];
-    } else {
-        for (int i = 0; i < 2; ++i)
-            for (int j = 0; j < 2; ++j)
-                for (int k = 0; k < 2; ++k) d[i][j][k] = acc.getValue(c + Coord(i, j, k));
-    }
-    return openvdb::tools::BoxSampler::trilinearInterpolation(d, uvw);
-}
-
-void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> out) {
-    require(points.size() == 3 * out.size(), "sample sizes");
-    const FloatGrid &grid = G(g);
-    const auto &x = grid.transform();
-    const double *xyz = points.data();
-    double *o = out.data();
-    for_point_blocks(out.size(), [&](size_t begin, size_t end) {
-        ReadAccessor acc(grid.constTree());
-        for (size_t i = begin; i < end; ++i) {
-            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-            if (in_index_range(p)) {
-                o[i] = box_sample(acc, p);
-            } else {
-                // Far outside every leaf the background holds; a non-finite point has no value.
-                o[i] = std::isfinite(p[0] + p[1] + p[2]) ? double(grid.background())
-                                                         : std::numeric_limits<double>::quiet_NaN();
-            }
-        }
-    });
-}
-
 // Leaf values by leaf origin for a run of nearby points. A block straddles up to eight
 // leaves, and the accessor caches only one, so most of its probes would descend the tree
 // again; the leaves around consecutive contour points stay the same, and a direct-mapped table
 // of the 4x4x4 leaves around them answers those probes at once.
 class LeafCache {
 public:
-    explicit LeafCache(const Grid &g) : index_(g.impl().leaf_index()), acc_(G(g).constTree()) {
-        // Only the keys are set up front (the values are written on a miss): a one-point
-        // batch must not pay for more.
-        std::fill(&keys_[0][0], &keys_[0][0] + 3 * 64, 1);  // 1 is never a leaf origin
-    }
+    explicit LeafCache(const Grid &g) : index_(g.impl().leaf_index()), acc_(G(g).constTree()) {}
     // The 512 values (x, y, z) at 64x + 8y + z of the leaf holding voxel c. A region without a
     // leaf (a tile or the background) is one constant: a buffer of 512 copies of it, so that
     // callers index every region alike.
@@ -439,12 +390,15 @@ public:
         const int slot = ((c[0] >> 3) & 3) | ((c[1] >> 3) & 3) << 2 | ((c[2] >> 3) & 3) << 4;
         const int32_t *key = keys_[slot];
         const Coord origin(c[0] & ~7, c[1] & ~7, c[2] & ~7);
-        if (key[0] != origin[0] || key[1] != origin[1] || key[2] != origin[2]) load(slot, origin);
+        if (!(filled_ >> slot & 1) || key[0] != origin[0] || key[1] != origin[1] ||
+            key[2] != origin[2])
+            load(slot, origin);
         return data_[slot];
     }
 
 private:
     __attribute__((noinline)) void load(int slot, const Coord &origin) {
+        filled_ |= uint64_t(1) << slot;
         std::copy(origin.data(), origin.data() + 3, keys_[slot]);
         if (const float *values = index_.find(origin)) {
             data_[slot] = values;
@@ -464,10 +418,58 @@ private:
 
     const LeafIndex &index_;
     ReadAccessor acc_;     // for the values of the regions without a leaf
-    int32_t keys_[64][3];  // leaf origin per slot
+    // Slots are written on first use only (a one-point batch must not pay for 64): bit s of
+    // filled_ says whether slot s holds a leaf origin and its values.
+    uint64_t filled_ = 0;
+    int32_t keys_[64][3];
     const float *data_[64];
     std::vector<std::unique_ptr<float[]>> constants_;
 };
+
+// BoxSampler::sample, bitwise the same (its trilinearInterpolation on the same eight values),
+// with the corners read from the leaves' buffers through the cache instead of eight accessor
+// look-ups.
+inline float box_sample(LeafCache &leaves, const Vec3d &p) {
+    const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+    const int l0 = c[0] & 7, l1 = c[1] & 7, l2 = c[2] & 7;
+    // The leaves the cell reaches: one more along each axis where it starts on a leaf's edge.
+    const float *P[2][2][2];
+    for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b)
+            for (int d = 0; d < 2; ++d) {
+                const bool reached = (!a || l0 == 7) && (!b || l1 == 7) && (!d || l2 == 7);
+                P[a][b][d] = reached ? leaves.get(c + Coord(a, b, d)) : nullptr;
+            }
+    float v[2][2][2];
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j)
+            for (int k = 0; k < 2; ++k) {
+                const int x = l0 + i, y = l1 + j, z = l2 + k;
+                v[i][j][k] = P[x >> 3][y >> 3][z >> 3][64 * (x & 7) + 8 * (y & 7) + (z & 7)];
+            }
+    return openvdb::tools::BoxSampler::trilinearInterpolation(v, p - c.asVec3d());
+}
+
+void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<double> out) {
+    require(points.size() == 3 * out.size(), "sample sizes");
+    const FloatGrid &grid = G(g);
+    const auto &x = grid.transform();
+    const double *xyz = points.data();
+    double *o = out.data();
+    for_point_blocks(out.size(), [&](size_t begin, size_t end) {
+        LeafCache leaves(g);
+        for (size_t i = begin; i < end; ++i) {
+            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+            if (in_index_range(p)) {
+                o[i] = box_sample(leaves, p);
+            } else {
+                // Far outside every leaf the background holds; a non-finite point has no value.
+                o[i] = std::isfinite(p[0] + p[1] + p[2]) ? double(grid.background())
+                                                         : std::numeric_limits<double>::quiet_NaN();
+            }
+        }
+    });
+}
 
 // Four floats, one SIMD register (GCC/Clang vector extension: SSE on x86-64, NEON on ARM).
 typedef float v4f __attribute__((vector_size(16)));

@@ -81,19 +81,14 @@ fn sphere_gradient_is_unit_in_the_band() {
     );
 }
 
-/// The gradient kernel against its definition, central differences of `sample` one voxel
-/// apart, at points of every kind: in the band and across leaf boundaries, on voxel lines,
-/// planes and centres (up to rounding, which the kernel snaps), in the inside tiles and in the
-/// background.
-#[test]
-fn gradients_are_central_differences_of_samples() {
-    let h = 0.1;
-    let g = LevelSetGrid::sphere(DVec3::new(0.31, -0.17, 0.05), 5.0, h, 3.0).unwrap();
+/// `n` seeded points in the cube ±7 (beyond a sphere of radius 5: band, inside tiles and
+/// background), a quarter each free, on a voxel line along x, on one along z, at a voxel centre
+/// (up to rounding: the points are k·h in world units).
+fn mixed_points(h: f64, n: usize) -> Vec<DVec3> {
     let mut rng = SmallRng::seed_from_u64(7);
-    let pts: Vec<DVec3> = (0..40_000)
+    (0..n)
         .map(|i| {
             let p = DVec3::from_array(rng.random()) * 14.0 - 7.0;
-            // A quarter each: free, on a voxel line along x, along z, at a voxel centre.
             let mut q = (p / h).round() * h;
             match i % 4 {
                 0 => p,
@@ -108,7 +103,33 @@ fn gradients_are_central_differences_of_samples() {
                 _ => q,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The sphere the kernel tests read, with `n` of `mixed_points` on its voxel size (0.1 as f32:
+/// OpenVDB's sphere takes a float), asserting that the band, the inside tiles and the
+/// background each get a fair share of them.
+fn kernel_test_sphere(n: usize) -> (LevelSetGrid, Vec<DVec3>) {
+    let g = LevelSetGrid::sphere(DVec3::new(0.31, -0.17, 0.05), 5.0, 0.1, 3.0).unwrap();
+    let pts = mixed_points(g.voxel_size(), n);
+    let bg = g.background() as f64;
+    let d = g.sample(&pts).unwrap();
+    let inside = d.iter().filter(|&&v| v == -bg).count();
+    let outside = d.iter().filter(|&&v| v == bg).count();
+    let band = d.len() - inside - outside;
+    assert!(
+        inside > n / 40 && outside > n / 40 && band > n / 40,
+        "{inside} inside, {outside} outside, {band} in the band"
+    );
+    (g, pts)
+}
+
+/// The gradient kernel against its definition, central differences of `sample` one voxel
+/// apart, at points of every kind (see `mixed_points`), across leaf boundaries.
+#[test]
+fn gradients_are_central_differences_of_samples() {
+    let (g, pts) = kernel_test_sphere(40_000);
+    let h = g.voxel_size();
     let grad = g.gradients(&pts).unwrap();
     let mut shifted = Vec::with_capacity(6 * pts.len());
     for p in &pts {
@@ -127,16 +148,29 @@ fn gradients_are_central_differences_of_samples() {
         worst < 1e-5,
         "max |gradient - central difference| = {worst}"
     );
-    // The points did reach the band, the inside tiles and the background.
-    let bg = g.background() as f64;
-    let d = g.sample(&pts).unwrap();
-    let inside = d.iter().filter(|&&v| v == -bg).count();
-    let outside = d.iter().filter(|&&v| v == bg).count();
-    let band = d.len() - inside - outside;
-    assert!(
-        inside > 1000 && outside > 1000 && band > 1000,
-        "{inside} inside, {outside} outside, {band} in the band"
-    );
+}
+
+/// `sample` is OpenVDB's BoxSampler, bit for bit: its trilinearInterpolation (f32 lerps with
+/// f64 weights, z then y then x) of the eight stored corner values.
+#[test]
+fn samples_are_box_sampler_trilinear_bit_for_bit() {
+    let (g, pts) = kernel_test_sphere(20_000);
+    let h = g.voxel_size();
+    let ours = g.sample(&pts).unwrap();
+    let lerp = |a: f32, b: f32, w: f64| a + (f64::from(b - a) * w) as f32;
+    for (p, &s) in pts.iter().zip(&ours) {
+        let q = *p * (1.0 / h);
+        let c = q.floor();
+        let f = q - c;
+        let corners: Vec<IVec3> = (0..8)
+            .map(|n| c.as_ivec3() + IVec3::new(n >> 2 & 1, n >> 1 & 1, n & 1))
+            .collect();
+        let v = g.values_at(&corners).unwrap();
+        let x0 = lerp(lerp(v[0], v[1], f.z), lerp(v[2], v[3], f.z), f.y);
+        let x1 = lerp(lerp(v[4], v[5], f.z), lerp(v[6], v[7], f.z), f.y);
+        let expected = lerp(x0, x1, f.x);
+        assert_eq!(s.to_bits(), f64::from(expected).to_bits(), "at {p}");
+    }
 }
 
 /// Points off the voxel grid's range: non-finite ones give NaN, far finite ones the
