@@ -163,8 +163,8 @@ void check_transform(const FloatGrid &g) {
     if (!x.isLinear() || !x.hasUniformScale() || !aligned(0) || !aligned(1) || !aligned(2) ||
         o.length() > 1e-12 * h) {
         throw openvdb::ValueError(
-            "grid transform is not an axis-aligned uniform scale without offset (voxel (i,j,k) must be "
-            "centred at (i,j,k)*h)");
+            "grid transform is not an axis-aligned uniform scale without offset (voxel "
+            "(i,j,k) must be centred at (i,j,k)*h)");
     }
 }
 
@@ -404,10 +404,12 @@ private:
             data_[slot] = values;
             return;
         }
-        // A level set has few distinct tile values (the two backgrounds): one buffer each.
+        // A level set has few distinct tile values (the two backgrounds): one buffer each,
+        // matched by bits (so that a NaN tile, too, gets one buffer).
         const float v = acc_.getValue(origin);
-        auto it = std::find_if(constants_.begin(), constants_.end(),
-                               [&](const auto &b) { return b[0] == v; });
+        auto it = std::find_if(constants_.begin(), constants_.end(), [&](const auto &b) {
+            return std::memcmp(&b[0], &v, sizeof v) == 0;
+        });
         if (it == constants_.end()) {
             constants_.emplace_back(new float[LeafT::SIZE]);
             std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
