@@ -428,20 +428,28 @@ private:
     std::vector<std::unique_ptr<float[]>> constants_;
 };
 
+// The leaves an N^3 block of voxels from lo reaches (N <= 8): P[a][b][d] for side a, b, d of
+// the leaf boundaries along x, y, z, looked up only where the block crosses that boundary
+// (null otherwise; for the gradient's 4^3 blocks, 2.6 leaves of 8 on average).
+template <int N>
+inline void block_leaves(LeafCache &leaves, const Coord &lo, const float *(&P)[2][2][2]) {
+    const bool cross[3] = {(lo[0] & 7) > 8 - N, (lo[1] & 7) > 8 - N, (lo[2] & 7) > 8 - N};
+    for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b)
+            for (int d = 0; d < 2; ++d)
+                P[a][b][d] = (!a || cross[0]) && (!b || cross[1]) && (!d || cross[2])
+                                 ? leaves.get(lo + Coord((N - 1) * a, (N - 1) * b, (N - 1) * d))
+                                 : nullptr;
+}
+
 // BoxSampler::sample, bitwise the same (its trilinearInterpolation on the same eight values),
 // with the corners read from the leaves' buffers through the cache instead of eight accessor
 // look-ups.
 inline float box_sample(LeafCache &leaves, const Vec3d &p) {
     const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
     const int l0 = c[0] & 7, l1 = c[1] & 7, l2 = c[2] & 7;
-    // The leaves the cell reaches: one more along each axis where it starts on a leaf's edge.
     const float *P[2][2][2];
-    for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 2; ++b)
-            for (int d = 0; d < 2; ++d) {
-                const bool reached = (!a || l0 == 7) && (!b || l1 == 7) && (!d || l2 == 7);
-                P[a][b][d] = reached ? leaves.get(c + Coord(a, b, d)) : nullptr;
-            }
+    block_leaves<2>(leaves, c, P);
     float v[2][2][2];
     for (int i = 0; i < 2; ++i)
         for (int j = 0; j < 2; ++j)
@@ -533,15 +541,7 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
                 last = lo;
                 const int l[3] = {lo[0] & 7, lo[1] & 7, lo[2] & 7};
                 const float *P[2][2][2];
-                for (int a = 0; a < 2; ++a)
-                    for (int b = 0; b < 2; ++b)
-                        for (int d = 0; d < 2; ++d) {
-                            // Only the leaves the block reaches (2.6 of 8 on average).
-                            const bool reached = (!a || l[0] > 4) && (!b || l[1] > 4) &&
-                                                 (!d || l[2] > 4);
-                            P[a][b][d] = reached ? leaves.get(lo + Coord(3 * a, 3 * b, 3 * d))
-                                                 : nullptr;
-                        }
+                block_leaves<4>(leaves, lo, P);
                 int xs[4], ox[4], ys[4], oy[4];
                 for (int t = 0; t < 4; ++t) {
                     xs[t] = (l[0] + t) >> 3, ox[t] = 64 * ((l[0] + t) & 7);
