@@ -430,16 +430,24 @@ private:
 
 // The leaves an N^3 block of voxels from lo reaches (N <= 8): P[a][b][d] for side a, b, d of
 // the leaf boundaries along x, y, z, looked up only where the block crosses that boundary
-// (null otherwise; for the gradient's 4^3 blocks, 2.6 leaves of 8 on average).
+// (null otherwise; for the gradient's 4^3 blocks, 2.6 leaves of 8 on average). Written out
+// and inlined: as a loop over the eight sides, its flags and indices lived on the stack.
 template <int N>
-inline void block_leaves(LeafCache &leaves, const Coord &lo, const float *(&P)[2][2][2]) {
-    const bool cross[3] = {(lo[0] & 7) > 8 - N, (lo[1] & 7) > 8 - N, (lo[2] & 7) > 8 - N};
-    for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 2; ++b)
-            for (int d = 0; d < 2; ++d)
-                P[a][b][d] = (!a || cross[0]) && (!b || cross[1]) && (!d || cross[2])
-                                 ? leaves.get(lo + Coord((N - 1) * a, (N - 1) * b, (N - 1) * d))
-                                 : nullptr;
+__attribute__((always_inline)) inline void block_leaves(LeafCache &leaves, const Coord &lo,
+                                                        const float *(&P)[2][2][2]) {
+    constexpr int D = N - 1;
+    const bool cx = (lo[0] & 7) > 8 - N, cy = (lo[1] & 7) > 8 - N, cz = (lo[2] & 7) > 8 - N;
+    const auto at = [&](bool crossed, int a, int b, int d) __attribute__((always_inline)) {
+        return crossed ? leaves.get(lo.offsetBy(D * a, D * b, D * d)) : nullptr;
+    };
+    P[0][0][0] = leaves.get(lo);
+    P[0][0][1] = at(cz, 0, 0, 1);
+    P[0][1][0] = at(cy, 0, 1, 0);
+    P[0][1][1] = at(cy && cz, 0, 1, 1);
+    P[1][0][0] = at(cx, 1, 0, 0);
+    P[1][0][1] = at(cx && cz, 1, 0, 1);
+    P[1][1][0] = at(cx && cy, 1, 1, 0);
+    P[1][1][1] = at(cx && cy && cz, 1, 1, 1);
 }
 
 // BoxSampler::sample, bitwise the same (its trilinearInterpolation on the same eight values),
@@ -490,27 +498,55 @@ inline v4f load4(const float *p) {
     return v;
 }
 
+// The leaves of a stencil block addressed as one array: voxel (x, y, z) of the block's frame,
+// counted from the origin of lo's leaf (each index below 16), is at address
+// Q[x >> 3][y >> 3][z >> 3] + sizeof(float) (64x + 8y + z). A row's address is then a table
+// entry plus an offset, with no per-voxel leaf arithmetic. Integers, not pointers: the shifted
+// addresses lie outside their leaves, and forming such a pointer is undefined. (Entries for
+// leaves the block does not reach come from null and are never read.)
+using BlockAddresses = uintptr_t[2][2][2];
+
+inline void block_addresses(const float *const (&P)[2][2][2], BlockAddresses &Q) {
+    for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b)
+            for (int d = 0; d < 2; ++d)
+                Q[a][b][d] = reinterpret_cast<uintptr_t>(P[a][b][d]) -
+                             sizeof(float) * (512 * a + 64 * b + 8 * d);
+}
+
 // The twelve z-rows of four that the gradient stencil of a cell reads, R[i][j][k] = voxel
-// lo + (i, j, k) (the four corner rows are not read). P[a][b][d]: the leaf values on side a,
-// b, d of the leaf boundaries along x, y, z; xs, ox (ys, oy): per block index along x (y), the
-// side and the offset within the leaf. Shift S > 0: the rows cross the z boundary, and are
-// lanes S.. of z = 4..7 of the first leaf followed by z = 0..3 of the second.
+// lo + (i, j, k) (the four corner rows are not read). Shift S > 0: the rows cross the z
+// boundary, and are lanes S.. of z = 4..7 of the first leaf followed by z = 0..3 of the second.
+// Inlined: out of line, the shifted versions spilled to the stack and took a quarter of the
+// kernel's time.
 template <int S>
-inline void gather_rows(v4f (&R)[4][4], const float *const (&P)[2][2][2], const int (&xs)[4],
-                        const int (&ox)[4], const int (&ys)[4], const int (&oy)[4], int l2) {
+__attribute__((always_inline)) inline void gather_rows(v4f (&R)[4][4], const BlockAddresses &Q,
+                                                       int l0, int l1, int l2) {
+    const uintptr_t base = sizeof(float) * uintptr_t(64 * l0 + 8 * l1);
+    const auto at = [](uintptr_t address) __attribute__((always_inline)) {
+        return load4(reinterpret_cast<const float *>(address));
+    };
     const auto row = [&](int i, int j) __attribute__((always_inline)) {
-        const float *const *p = P[xs[i]][ys[j]];
-        const int o = ox[i] + oy[j];
+        const uintptr_t *q = Q[(l0 + i) >> 3][(l1 + j) >> 3];
+        const uintptr_t o = base + sizeof(float) * (64 * i + 8 * j);
         if constexpr (S == 0) {
-            R[i][j] = load4(p[0] + o + l2);
+            R[i][j] = at(q[0] + o + sizeof(float) * l2);
         } else {
-            R[i][j] = __builtin_shufflevector(load4(p[0] + o + 4), load4(p[1] + o), S, S + 1,
-                                              S + 2, S + 3);
+            R[i][j] = __builtin_shufflevector(at(q[0] + o + 4 * sizeof(float)),
+                                              at(q[1] + o + 8 * sizeof(float)), S, S + 1, S + 2,
+                                              S + 3);
         }
     };
     for (int t = 1; t < 3; ++t) {
         row(0, t), row(3, t), row(t, 0), row(t, 3), row(t, 1), row(t, 2);
     }
+}
+
+// floor(x) for |x| < 2^31 (in_index_range): one conversion and a compare, where std::floor
+// without SSE4.1 takes a dozen instructions.
+inline int floor_int(double x) {
+    const int i = int(x);
+    return i - int(x < double(i));
 }
 
 // The index-space gradient (per voxel) at points, by central differences of trilinear samples
@@ -523,35 +559,37 @@ template <typename Out>
 void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
     const FloatGrid &grid = G(g);
     const double inv_h = 1.0 / grid.voxelSize()[0];  // as OpenVDB's scale map: check_transform
-    for_point_blocks(count, [&](size_t begin, size_t end) {
+    for_point_blocks(count, [&, out](size_t begin, size_t end) {
+        // Locals, not captures: the output stores could alias captured values, which would
+        // then be reloaded for every point.
+        const double *const in = xyz;
+        const double scale = inv_h;
+        const Out put = out;
         LeafCache leaves(g);
-        v4f R[4][4];
+        v4f R[4][4] = {};
         Coord last(std::numeric_limits<int>::min());
         for (size_t n = begin; n < end; ++n) {
-            const Vec3d p(xyz[3 * n] * inv_h, xyz[3 * n + 1] * inv_h, xyz[3 * n + 2] * inv_h);
+            const Vec3d p(in[3 * n] * scale, in[3 * n + 1] * scale, in[3 * n + 2] * scale);
             if (!in_index_range(p)) {
                 const bool finite = std::isfinite(p[0] + p[1] + p[2]);
-                out(n, Vec3d(finite ? 0.0 : std::numeric_limits<double>::quiet_NaN()));
+                put(n, Vec3d(finite ? 0.0 : std::numeric_limits<double>::quiet_NaN()));
                 continue;
             }
-            const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+            const Coord c(floor_int(p[0]), floor_int(p[1]), floor_int(p[2]));
             const Coord lo = c - Coord(1);
             if (lo != last) {
                 // Consecutive contour points often share a cell: then the rows are already read.
                 last = lo;
-                const int l[3] = {lo[0] & 7, lo[1] & 7, lo[2] & 7};
+                const int l0 = lo[0] & 7, l1 = lo[1] & 7, l2 = lo[2] & 7;
                 const float *P[2][2][2];
                 block_leaves<4>(leaves, lo, P);
-                int xs[4], ox[4], ys[4], oy[4];
-                for (int t = 0; t < 4; ++t) {
-                    xs[t] = (l[0] + t) >> 3, ox[t] = 64 * ((l[0] + t) & 7);
-                    ys[t] = (l[1] + t) >> 3, oy[t] = 8 * ((l[1] + t) & 7);
-                }
-                switch (l[2] > 4 ? l[2] - 4 : 0) {
-                    case 0: gather_rows<0>(R, P, xs, ox, ys, oy, l[2]); break;
-                    case 1: gather_rows<1>(R, P, xs, ox, ys, oy, l[2]); break;
-                    case 2: gather_rows<2>(R, P, xs, ox, ys, oy, l[2]); break;
-                    default: gather_rows<3>(R, P, xs, ox, ys, oy, l[2]); break;
+                BlockAddresses Q;
+                block_addresses(P, Q);
+                switch (l2 > 4 ? l2 - 4 : 0) {
+                    case 0: gather_rows<0>(R, Q, l0, l1, l2); break;
+                    case 1: gather_rows<1>(R, Q, l0, l1, l2); break;
+                    case 2: gather_rows<2>(R, Q, l0, l1, l2); break;
+                    default: gather_rows<3>(R, Q, l0, l1, l2); break;
                 }
             }
             const float fx = float(p[0] - c[0]), fy = float(p[1] - c[1]), fz = float(p[2] - c[2]);
@@ -563,7 +601,7 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
                           fx * (gy * (R[2][2] - R[2][0]) + fy * (R[2][3] - R[2][1]));
             // The cell's four z-rows interpolated in x and y; z differences within the row.
             const v4f S = gx * (gy * R[1][1] + fy * R[1][2]) + fx * (gy * R[2][1] + fy * R[2][2]);
-            out(n, Vec3d(gz * X[1] + fz * X[2], gz * Y[1] + fz * Y[2],
+            put(n, Vec3d(gz * X[1] + fz * X[2], gz * Y[1] + fz * Y[2],
                          gz * (S[2] - S[0]) + fz * (S[3] - S[1])));
         }
     });
