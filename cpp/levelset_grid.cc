@@ -631,6 +631,53 @@ void normal_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
     });
 }
 
+namespace {
+typedef int32_t v4i __attribute__((vector_size(16)));
+
+// Lane k all ones where bit k of the index is set: four bits of a value mask as a lane mask.
+constexpr std::array<v4i, 16> kNibbleMasks = [] {
+    std::array<v4i, 16> m{};
+    for (int b = 0; b < 16; ++b) m[b] = v4i{-(b & 1), -(b >> 1 & 1), -(b >> 2 & 1), -(b >> 3 & 1)};
+    return m;
+}();
+
+// The lowest active value of each voxel slab of a leaf along axis A, or 0 where none is below
+// 0, taken on z-rows of four with the value mask as lane masks: a voxel at a time, the
+// mask's bit loop cost ten times as much.
+template <int A>
+void slab_minima(const LeafT &leaf, float (&low)[8]) {
+    const float *d = leaf.buffer().data();
+    const auto &mask = leaf.getValueMask();
+    // Inactive voxels read as 0, which cannot lower a minimum that starts at 0.
+    v4f acc[8] = {};
+    const auto lower = [](v4f &m, v4f v) { m = v < m ? v : m; };
+    for (int x = 0; x < 8; ++x) {
+        const uint64_t word = mask.template getWord<uint64_t>(x);  // bit 8y + z: voxel (x,y,z)
+        for (int y = 0; y < 8; ++y) {
+            const unsigned bits = unsigned(word >> (8 * y)) & 0xff;
+            const v4f a = v4f(v4i(load4(d + 64 * x + 8 * y)) & kNibbleMasks[bits & 15]);
+            const v4f b = v4f(v4i(load4(d + 64 * x + 8 * y + 4)) & kNibbleMasks[bits >> 4]);
+            if constexpr (A == 2) {
+                lower(acc[0], a), lower(acc[1], b);
+            } else {
+                v4f m = a;
+                lower(m, b);
+                lower(acc[A == 0 ? x : y], m);
+            }
+        }
+    }
+    for (int s = 0; s < 8; ++s) {
+        if constexpr (A == 2) {
+            low[s] = acc[s >> 2][s & 3];
+        } else {
+            float m = 0.0f;
+            for (int k = 0; k < 4; ++k) m = acc[s][k] < m ? acc[s][k] : m;
+            low[s] = m;
+        }
+    }
+}
+}  // namespace
+
 bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out) {
     require(axis < 3 && out.size() == 2, "surface_extent arguments");
     const auto &leaves = g.impl().leaf_array();
@@ -645,17 +692,11 @@ bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out) {
                 // Per voxel slab along the axis, the lowest inside value: rounding is
                 // monotone, so x + min(phi) and x - min(phi) are the slab's extremes exactly.
                 const LeafT &leaf = *leaves[l];
-                const float *d = leaf.buffer().data();
-                const auto &mask = leaf.getValueMask();
                 float low[8];
-                std::fill(low, low + 8, 0.0f);
-                for (int w = 0; w < 8; ++w) {  // mask word w: the voxels with local x = w
-                    for (uint64_t bits = mask.template getWord<uint64_t>(w); bits;
-                         bits &= bits - 1) {
-                        const int n = __builtin_ctzll(bits);
-                        const int slab = axis == 0 ? w : axis == 1 ? n >> 3 : n & 7;
-                        low[slab] = std::min(low[slab], d[64 * w + n]);
-                    }
+                switch (axis) {
+                    case 0: slab_minima<0>(leaf, low); break;
+                    case 1: slab_minima<1>(leaf, low); break;
+                    default: slab_minima<2>(leaf, low); break;
                 }
                 for (int s = 0; s < 8; ++s) {
                     if (!(low[s] < 0.0f)) continue;
