@@ -642,8 +642,8 @@ constexpr std::array<v4i, 16> kNibbleMasks = [] {
 }();
 
 // The lowest active value of each voxel slab of a leaf along axis A, or 0 where none is below
-// 0, taken on z-rows of four with the value mask as lane masks: a voxel at a time, the
-// mask's bit loop cost ten times as much.
+// 0, taken on z-rows of four with the value mask as lane masks (a voxel at a time through the
+// mask's set bits, the whole scan took 2.3 times as long).
 template <int A>
 void slab_minima(const LeafT &leaf, float (&low)[8]) {
     const float *d = leaf.buffer().data();
