@@ -375,6 +375,13 @@ inline bool in_index_range(const Vec3d &p) {
     return std::abs(p[0]) < kLimit && std::abs(p[1]) < kLimit && std::abs(p[2]) < kLimit;
 }
 
+// floor(x) for |x| < 2^31 (in_index_range): one conversion and a compare, where std::floor
+// without SSE4.1 takes a dozen instructions.
+inline int floor_int(double x) {
+    const int i = int(x);
+    return i - int(x < double(i));
+}
+
 // Leaf values by leaf origin for a run of nearby points. A block straddles up to eight
 // leaves, and the accessor caches only one, so most of its probes would descend the tree
 // again; the leaves around consecutive contour points stay the same, and a direct-mapped table
@@ -454,7 +461,7 @@ __attribute__((always_inline)) inline void block_leaves(LeafCache &leaves, const
 // with the corners read from the leaves' buffers through the cache instead of eight accessor
 // look-ups.
 inline float box_sample(LeafCache &leaves, const Vec3d &p) {
-    const Coord c(int(std::floor(p[0])), int(std::floor(p[1])), int(std::floor(p[2])));
+    const Coord c(floor_int(p[0]), floor_int(p[1]), floor_int(p[2]));
     const int l0 = c[0] & 7, l1 = c[1] & 7, l2 = c[2] & 7;
     const float *P[2][2][2];
     block_leaves<2>(leaves, c, P);
@@ -540,13 +547,6 @@ __attribute__((always_inline)) inline void gather_rows(v4f (&R)[4][4], const Blo
     for (int t = 1; t < 3; ++t) {
         row(0, t), row(3, t), row(t, 0), row(t, 3), row(t, 1), row(t, 2);
     }
-}
-
-// floor(x) for |x| < 2^31 (in_index_range): one conversion and a compare, where std::floor
-// without SSE4.1 takes a dozen instructions.
-inline int floor_int(double x) {
-    const int i = int(x);
-    return i - int(x < double(i));
 }
 
 // The index-space gradient (per voxel) at points, by central differences of trilinear samples
