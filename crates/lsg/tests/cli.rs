@@ -239,7 +239,7 @@ fn slice_calibration_cube_when_available() {
         return;
     };
     let cube = Path::new(&models).join("calibration_cube.stl");
-    let out = lsg(&["slice", cube.to_str().unwrap(), "--step", "0.3"]);
+    let out = lsg_ok(&["slice", cube.to_str().unwrap(), "--step", "0.3"]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let (layers, _) = check_slice_json(&v, "z");
     assert_eq!(layers, 67);
@@ -280,7 +280,7 @@ fn convert_then_info() {
         "{text}"
     );
     // Slicing the .vdb works too.
-    let out = lsg(&["slice", vdb.to_str().unwrap(), "--step", "1"]);
+    let out = lsg_ok(&["slice", vdb.to_str().unwrap(), "--step", "1"]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(check_slice_json(&v, "z").0 >= 9);
 }
