@@ -95,14 +95,24 @@ fn main() {
     }
     build
         .file("cpp/levelset_grid.cc")
+        .file("cpp/stencil_avx512.cc")
         .includes(&includes)
         .std("c++17")
+        // The AVX-512 gradient kernel gives the scalar kernel's results bit for bit: no mul+add
+        // may become an FMA, which rounds once instead of twice.
+        .flag("-ffp-contract=off")
         .flag_if_supported("-Wno-deprecated-declarations")
         .flag_if_supported("-Wno-unused-parameter")
         .opt_level(3)
         .compile("levelset_grid_shim");
 
-    for f in ["cpp/levelset_grid.h", "cpp/levelset_grid.cc", "src/ffi.rs"] {
+    for f in [
+        "cpp/levelset_grid.h",
+        "cpp/levelset_grid.cc",
+        "cpp/stencil_avx512.h",
+        "cpp/stencil_avx512.cc",
+        "src/ffi.rs",
+    ] {
         println!("cargo:rerun-if-changed={f}");
     }
 }

@@ -2,6 +2,7 @@
 // entry points (meshToVolume with a NullInterrupter&, createLevelSetSphere/Box, clip, the CSG
 // copies) so that it compiles in seconds rather than re-instantiating those templates.
 #include "levelset-grid/cpp/levelset_grid.h"
+#include "levelset-grid/cpp/stencil_avx512.h"
 #include "levelset-grid/src/ffi.rs.h"
 
 #include <openvdb/openvdb.h>
@@ -83,6 +84,77 @@ private:
     size_t mask_ = 0;
 };
 
+// The grid's 8^3 regions as a dense array for the AVX-512 gradient kernel (DenseLeaves). Only
+// where that is compact: a bounding box that holds at most 64 regions per leaf (table: at most
+// a quarter of the leaves' memory) and regions without a leaf of at most 64 distinct values (a
+// level set has two, the backgrounds inside and outside).
+class LeafTable {
+public:
+    static std::unique_ptr<LeafTable> build(const FloatTree &tree,
+                                            const std::vector<const LeafT *> &leaves) {
+        if (leaves.empty()) return nullptr;
+        Coord lo(std::numeric_limits<int>::max()), hi(std::numeric_limits<int>::min());
+        for (const LeafT *leaf : leaves) {
+            const Coord c(leaf->origin()[0] >> 3, leaf->origin()[1] >> 3, leaf->origin()[2] >> 3);
+            lo.minComponent(c);
+            hi.maxComponent(c);
+        }
+        lo -= Coord(1), hi += Coord(1);  // the margin a stencil at the band's edge reaches
+        const Coord size = hi - lo + Coord(1);
+        const uint64_t total = uint64_t(size[0]) * uint64_t(size[1]) * uint64_t(size[2]);
+        if (total > 64 * uint64_t(leaves.size()) + 4096 || total >= (uint64_t(1) << 31))
+            return nullptr;
+        auto t = std::unique_ptr<LeafTable>(new LeafTable);
+        t->entries_.assign(total, 0);
+        const auto index = [&](const Coord &origin) {
+            return (size_t(origin[0] / 8 - lo[0]) * size[1] + size_t(origin[1] / 8 - lo[1])) *
+                       size[2] +
+                   size_t(origin[2] / 8 - lo[2]);
+        };
+        for (const LeafT *leaf : leaves)
+            t->entries_[index(leaf->origin())] = reinterpret_cast<uintptr_t>(leaf->buffer().data());
+        ReadAccessor acc(tree);
+        float last_value = 0;
+        uintptr_t last_buffer = 0;
+        for (int x = 0; x < size[0]; ++x)
+            for (int y = 0; y < size[1]; ++y)
+                for (int z = 0; z < size[2]; ++z) {
+                    uintptr_t &e = t->entries_[(size_t(x) * size[1] + y) * size[2] + z];
+                    if (e) continue;
+                    const Coord origin(8 * (lo[0] + x), 8 * (lo[1] + y), 8 * (lo[2] + z));
+                    const float v = acc.getValue(origin);
+                    // Matched by bits, so that a NaN tile, too, finds its buffer.
+                    if (!last_buffer || std::memcmp(&v, &last_value, sizeof v) != 0) {
+                        last_buffer = t->constant_buffer(v);
+                        if (!last_buffer) return nullptr;
+                        last_value = v;
+                    }
+                    e = last_buffer;
+                }
+        t->view_ = {{lo[0], lo[1], lo[2]}, {size[0], size[1], size[2]}, t->entries_.data()};
+        return t;
+    }
+    const DenseLeaves &view() const { return view_; }
+
+private:
+    LeafTable() = default;
+    // The buffer of 512 copies of v (0 past 64 distinct values).
+    uintptr_t constant_buffer(float v) {
+        for (size_t i = 0; i < values_.size(); ++i)
+            if (std::memcmp(&values_[i], &v, sizeof v) == 0)
+                return reinterpret_cast<uintptr_t>(constants_[i].get());
+        if (values_.size() == 64) return 0;
+        values_.push_back(v);
+        constants_.emplace_back(new float[LeafT::SIZE]);
+        std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
+        return reinterpret_cast<uintptr_t>(constants_.back().get());
+    }
+    DenseLeaves view_{};
+    std::vector<uintptr_t> entries_;
+    std::vector<float> values_;
+    std::vector<std::unique_ptr<float[]>> constants_;
+};
+
 struct Grid::Impl {
     explicit Impl(FloatGrid::Ptr g) : grid(std::move(g)) {}
     FloatGrid::Ptr grid;
@@ -106,6 +178,16 @@ struct Grid::Impl {
     const LeafIndex &leaf_index() const {
         std::call_once(index_once, [this] { index = std::make_unique<LeafIndex>(leaf_array()); });
         return *index;
+    }
+
+    // Built on first use, like the leaf array; null where the grid is too sparse for it.
+    mutable std::once_flag table_once;
+    mutable std::unique_ptr<LeafTable> table;
+
+    const DenseLeaves *dense_leaves() const {
+        std::call_once(table_once,
+                       [this] { table = LeafTable::build(grid->tree(), leaf_array()); });
+        return table ? &table->view() : nullptr;
     }
 };
 
@@ -368,6 +450,12 @@ void for_point_blocks(size_t n, F f) {
 }
 }  // namespace
 
+// Whether the AVX-512 kernels (stencil_avx512.cc) run on this CPU, asked once.
+inline bool avx512() {
+    static const bool yes = has_avx512();
+    return yes;
+}
+
 // Whether index-space coordinates fit the integer voxel grid with room for a stencil (NaN does
 // not): converting anything else to int would be undefined.
 inline bool in_index_range(const Vec3d &p) {
@@ -549,31 +637,36 @@ __attribute__((always_inline)) inline void gather_rows(v4f (&R)[4][4], const Blo
     }
 }
 
-// The index-space gradient (per voxel) at points, by central differences of trilinear samples
-// one voxel apart. Trilinear interpolation commutes with shifts, so that is the trilinear
+// Central differences of trilinear samples one voxel apart at points (twice the index-space
+// gradient). Trilinear interpolation commutes with shifts, so that is the trilinear
 // interpolation of the cell corners' central differences, which read 32 voxels of the 4x4x4
 // block around the cell: gathered as z-rows of four, one vector load each, the differences
-// taken on whole rows. Calls out(n, gradient) for each point n; points off the index range get
-// NaN (non-finite input) or zero (far outside every leaf: the background is constant there).
-template <typename Out>
-void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
+// taken on whole rows. Calls finish(first, n, d) for consecutive runs of n
+// points from `first`, with their differences in d (x, y, z per point; floats, as the kernel
+// computes them); points off the index range get NaN (non-finite input) or zero (far outside
+// every leaf: the background is constant there).
+template <typename Finish>
+void index_gradients(const Grid &g, const double *xyz, size_t count, Finish finish) {
     const FloatGrid &grid = G(g);
     const double inv_h = 1.0 / grid.voxelSize()[0];  // as OpenVDB's scale map: check_transform
-    for_point_blocks(count, [&, out](size_t begin, size_t end) {
+    // Batches go eight points at a time through the AVX-512 kernel where the CPU has it and the
+    // grid a dense leaf table; its results are this kernel's bit for bit.
+    const DenseLeaves *table = avx512() && count >= 8 ? g.impl().dense_leaves() : nullptr;
+    for_point_blocks(count, [&, finish](size_t begin, size_t end) {
         // Locals, not captures: the output stores could alias captured values, which would
         // then be reloaded for every point.
         const double *const in = xyz;
         const double scale = inv_h;
-        const Out put = out;
+        const Finish done_run = finish;
         LeafCache leaves(g);
         v4f R[4][4] = {};
         Coord last(std::numeric_limits<int>::min());
-        for (size_t n = begin; n < end; ++n) {
+        const auto point = [&](size_t n, float *d) __attribute__((always_inline)) {
             const Vec3d p(in[3 * n] * scale, in[3 * n + 1] * scale, in[3 * n + 2] * scale);
             if (!in_index_range(p)) {
                 const bool finite = std::isfinite(p[0] + p[1] + p[2]);
-                put(n, Vec3d(finite ? 0.0 : std::numeric_limits<double>::quiet_NaN()));
-                continue;
+                std::fill(d, d + 3, finite ? 0.0f : std::numeric_limits<float>::quiet_NaN());
+                return;
             }
             const Coord c(floor_int(p[0]), floor_int(p[1]), floor_int(p[2]));
             const Coord lo = c - Coord(1);
@@ -601,8 +694,28 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Out out) {
                           fx * (gy * (R[2][2] - R[2][0]) + fy * (R[2][3] - R[2][1]));
             // The cell's four z-rows interpolated in x and y; z differences within the row.
             const v4f S = gx * (gy * R[1][1] + fy * R[1][2]) + fx * (gy * R[2][1] + fy * R[2][2]);
-            put(n, Vec3d(gz * X[1] + fz * X[2], gz * Y[1] + fz * Y[2],
-                         gz * (S[2] - S[0]) + fz * (S[3] - S[1])));
+            d[0] = gz * X[1] + fz * X[2];
+            d[1] = gz * Y[1] + fz * Y[2];
+            d[2] = gz * (S[2] - S[0]) + fz * (S[3] - S[1]);
+        };
+        size_t n = begin;
+        if (table) {
+            constexpr size_t kRun = 256;
+            float d[3 * kRun];
+            uint8_t vectored[kRun / 8];
+            while (end - n >= 8) {
+                const size_t run = std::min(kRun, (end - n) / 8 * 8);
+                gradients_avx512(*table, in + 3 * n, run, scale, d, vectored);
+                for (size_t i = 0; i < run; ++i)
+                    if (!vectored[i / 8]) point(n + i, d + 3 * i);  // a chunk off the table
+                done_run(n, run, static_cast<const float *>(d));
+                n += run;
+            }
+        }
+        for (; n < end; ++n) {
+            float d[3];
+            point(n, d);
+            done_run(n, 1, static_cast<const float *>(d));
         }
     });
 }
@@ -611,8 +724,8 @@ void gradient_world(const Grid &g, rust::Slice<const double> points, rust::Slice
     require(points.size() == out.size() && points.size() % 3 == 0, "gradient sizes");
     const double inv2h = 0.5 / G(g).voxelSize()[0];
     double *o = out.data();
-    index_gradients(g, points.data(), out.size() / 3, [=](size_t n, const Vec3d &d) {
-        for (int a = 0; a < 3; ++a) o[3 * n + a] = d[a] * inv2h;
+    index_gradients(g, points.data(), out.size() / 3, [=](size_t first, size_t n, const float *d) {
+        for (size_t i = 0; i < 3 * n; ++i) o[3 * first + i] = double(d[i]) * inv2h;
     });
 }
 
@@ -622,13 +735,18 @@ void normal_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
             "normal sizes");
     const double inv2h = 0.5 / G(g).voxelSize()[0];
     double *o = normals.data(), *m = magnitudes.data();
-    index_gradients(g, points.data(), magnitudes.size(), [=](size_t n, const Vec3d &d) {
-        const double len = d.length();
-        // A zero gradient has no direction: the zero vector. NaN (a non-finite point) stays NaN.
-        const double s = len > 0 ? 1 / len : 0;
-        for (int a = 0; a < 3; ++a) o[3 * n + a] = d[a] * s;
-        m[n] = len * inv2h;
-    });
+    const auto finish = [=](size_t first, size_t n, const float *d) {
+        for (size_t i = 0; i < n; ++i) {
+            const Vec3d v(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
+            const double len = v.length();
+            // A zero gradient has no direction: the zero vector. NaN (a non-finite point) stays
+            // NaN.
+            const double s = len > 0 ? 1 / len : 0;
+            for (int a = 0; a < 3; ++a) o[3 * (first + i) + a] = v[a] * s;
+            m[first + i] = len * inv2h;
+        }
+    };
+    index_gradients(g, points.data(), magnitudes.size(), finish);
 }
 
 namespace {

@@ -341,6 +341,12 @@ impl LevelSetGrid {
     /// Gradients of the distance at world points (world frame, per unit length): central
     /// differences of trilinear samples one voxel apart, at the point itself. Near the surface
     /// |∇φ| ≈ 1; well below 1 means the band is too thin there. A non-finite point gives NaN.
+    ///
+    /// One FFI call for the batch, in parallel. On x86-64 CPUs with AVX-512 a batch goes
+    /// eight points at a time through a vector kernel, which reads the grid through a dense
+    /// table of its leaves, built on the first batch of eight or more points: 8 bytes per
+    /// 8³ region of the bounding box, at most a quarter of the grid's memory, else not built.
+    /// The results are the same bit for bit either way.
     pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
         let mut out = vec![DVec3::ZERO; points.len()];
         bridge::gradient_world(

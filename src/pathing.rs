@@ -357,7 +357,8 @@ impl PathSettings {
 impl LevelSetGrid {
     /// Unit outward normals at world points (world frame): the normalized SDF gradient
     /// ([`LevelSetGrid::gradients`]: central differences of trilinear samples one voxel
-    /// apart, one FFI call for the batch, parallel), with |∇φ| returned as a quality figure
+    /// apart, one FFI call for the batch, parallel, vectorized where the CPU has AVX-512),
+    /// with |∇φ| returned as a quality figure
     /// (≈ 1 on a good band; well below 1 means the band is too thin at that point, see
     /// [`LevelSetGrid::widened`]). Where the gradient is zero (far from the surface) the
     /// normal is `DVec3::ZERO` and the magnitude 0; a non-finite point gives NaN.

@@ -150,6 +150,38 @@ fn gradients_are_central_differences_of_samples() {
     );
 }
 
+/// Batches go eight points at a time through the AVX-512 kernel where the CPU has it, single
+/// points through the scalar one: both give the same bits. On the sphere's surface every chunk
+/// of eight is vectored; among `mixed_points` many hold a point off the leaf table and fall
+/// back to the scalar kernel, point by point.
+#[test]
+fn batches_and_single_points_agree_bit_for_bit() {
+    let (g, mut pts) = kernel_test_sphere(4_000);
+    // A golden-angle spiral on the sphere, in order: coherent runs, as along a contour.
+    let centre = DVec3::new(0.31, -0.17, 0.05);
+    let m = 4_000;
+    pts.extend((0..m).map(|i| {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / m as f64;
+        let r = (1.0 - z * z).sqrt();
+        let a = i as f64 * 2.399_963_229_728_653;
+        centre + 5.0 * DVec3::new(r * a.cos(), r * a.sin(), z)
+    }));
+    let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+    let grad = g.gradients(&pts).unwrap();
+    let (n, mag) = g.normals(&pts).unwrap();
+    for (i, p) in pts.iter().enumerate() {
+        let one = std::slice::from_ref(p);
+        let (n1, m1) = g.normals(one).unwrap();
+        assert_eq!(
+            bits(grad[i]),
+            bits(g.gradients(one).unwrap()[0]),
+            "gradient at {p}"
+        );
+        assert_eq!(bits(n[i]), bits(n1[0]), "normal at {p}");
+        assert_eq!(mag[i].to_bits(), m1[0].to_bits(), "magnitude at {p}");
+    }
+}
+
 /// `sample` is OpenVDB's BoxSampler, bit for bit: its trilinearInterpolation (f32 lerps with
 /// f64 weights, z then y then x) of the eight stored corner values.
 #[test]
