@@ -456,6 +456,26 @@ inline bool avx512() {
     return yes;
 }
 
+// The points [n, end) in runs of at most kVectorRun, each a multiple of 8, for an AVX-512 kernel:
+// kernel(n, run, done) computes the chunks of eight it can and says which in done; point(n + i,
+// i) computes the points of the others; after(n, run) follows each run. Returns where the runs
+// end (the last end - n mod 8 points are left to the caller).
+constexpr size_t kVectorRun = 256;
+
+template <typename Kernel, typename Point, typename After>
+size_t vector_runs(size_t n, size_t end, Kernel kernel, Point point, After after) {
+    uint8_t done[kVectorRun / 8];
+    while (end - n >= 8) {
+        const size_t run = std::min(kVectorRun, (end - n) / 8 * 8);
+        kernel(n, run, done);
+        for (size_t i = 0; i < run; ++i)
+            if (!done[i / 8]) point(n + i, i);  // a chunk with a point off the table
+        after(n, run);
+        n += run;
+    }
+    return n;
+}
+
 // Whether index-space coordinates fit the integer voxel grid with room for a stencil (NaN does
 // not): converting anything else to int would be undefined.
 inline bool in_index_range(const Vec3d &p) {
@@ -569,18 +589,46 @@ void sample_world(const Grid &g, rust::Slice<const double> points, rust::Slice<d
     const auto &x = grid.transform();
     const double *xyz = points.data();
     double *o = out.data();
+    // The AVX-512 kernel maps world to index space by 1 / h, which is worldToIndex bit for bit
+    // only for a scale map (the transform of every grid this library makes). Asked per batch
+    // only: the map's type is a string.
+    const auto scale_map = [&] {
+        const auto map = x.baseMap();
+        return map->isType<openvdb::math::UniformScaleMap>() ||
+               map->isType<openvdb::math::ScaleMap>();
+    };
+    const DenseLeaves *table = nullptr;
+    double inv_h = 0.0;
+    if (out.size() >= 8 && avx512() && scale_map()) {
+        table = g.impl().dense_leaves();
+        inv_h = 1.0 / grid.voxelSize()[0];
+    }
+    const auto point = [&](LeafCache &leaves, size_t i) __attribute__((always_inline)) {
+        const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+        if (in_index_range(p)) {
+            o[i] = box_sample(leaves, p);
+        } else {
+            // Far outside every leaf the background holds; a non-finite point has no value.
+            o[i] = std::isfinite(p[0] + p[1] + p[2]) ? double(grid.background())
+                                                     : std::numeric_limits<double>::quiet_NaN();
+        }
+    };
+    // Two loops, not one with a branch: one point a call took 76 ns so, 80 with the branch
+    // (74 before there was a vector path).
+    if (!table) {
+        return for_point_blocks(out.size(), [&](size_t begin, size_t end) {
+            LeafCache leaves(g);
+            for (size_t i = begin; i < end; ++i) point(leaves, i);
+        });
+    }
     for_point_blocks(out.size(), [&](size_t begin, size_t end) {
         LeafCache leaves(g);
-        for (size_t i = begin; i < end; ++i) {
-            const Vec3d p = x.worldToIndex(Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
-            if (in_index_range(p)) {
-                o[i] = box_sample(leaves, p);
-            } else {
-                // Far outside every leaf the background holds; a non-finite point has no value.
-                o[i] = std::isfinite(p[0] + p[1] + p[2]) ? double(grid.background())
-                                                         : std::numeric_limits<double>::quiet_NaN();
-            }
-        }
+        const auto kernel = [&](size_t n, size_t run, uint8_t *done) {
+            samples_avx512(*table, xyz + 3 * n, run, inv_h, o + n, done);
+        };
+        const auto fallback = [&](size_t m, size_t) { point(leaves, m); };
+        size_t i = vector_runs(begin, end, kernel, fallback, [](size_t, size_t) {});
+        for (; i < end; ++i) point(leaves, i);
     });
 }
 
@@ -700,17 +748,14 @@ void index_gradients(const Grid &g, const double *xyz, size_t count, Finish fini
         };
         size_t n = begin;
         if (table) {
-            constexpr size_t kRun = 256;
-            float d[3 * kRun];
-            uint8_t vectored[kRun / 8];
-            while (end - n >= 8) {
-                const size_t run = std::min(kRun, (end - n) / 8 * 8);
-                gradients_avx512(*table, in + 3 * n, run, scale, d, vectored);
-                for (size_t i = 0; i < run; ++i)
-                    if (!vectored[i / 8]) point(n + i, d + 3 * i);  // a chunk off the table
-                done_run(n, run, static_cast<const float *>(d));
-                n += run;
-            }
+            float d[3 * kVectorRun];  // a run's differences
+            const auto kernel = [&](size_t first, size_t run, uint8_t *done) {
+                gradients_avx512(*table, in + 3 * first, run, scale, d, done);
+            };
+            const auto fallback = [&](size_t m, size_t i) { point(m, d + 3 * i); };
+            n = vector_runs(begin, end, kernel, fallback, [&](size_t first, size_t run) {
+                done_run(first, run, static_cast<const float *>(d));
+            });
         }
         for (; n < end; ++n) {
             float d[3];

@@ -1,9 +1,9 @@
-// The gradient stencil of index_gradients (levelset_grid.cc), eight points per step: one lane
-// per point, the 32 stencil voxels read by gathers through the dense leaf table. The scalar
-// kernel spends most of its instructions finding leaves and addressing rows point by point;
-// here that is a few vector operations per chunk. The arithmetic is the scalar kernel's, in
-// the same order, and this file is built without contraction into FMA, so the results are the
-// same bit for bit.
+// The gradient stencil of index_gradients and the trilinear sample of box_sample
+// (levelset_grid.cc), eight points per step: one lane per point, the stencil's voxels read by
+// gathers through the dense leaf table. The scalar kernels spend most of their instructions
+// finding leaves and addressing voxels point by point; here that is a few vector operations
+// per chunk. The arithmetic is the scalar kernels', in the same order, and this file is built
+// without contraction into FMA, so the results are the same bit for bit.
 #include "levelset-grid/cpp/stencil_avx512.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -49,14 +49,17 @@ __attribute__((always_inline)) inline __m256 voxel(const Corners &c) {
     return _mm512_i64gather_ps(q, reinterpret_cast<const void *>(offset), 1);
 }
 
-// One chunk of eight points: false (nothing written) unless every lane can be computed here.
-__attribute__((always_inline)) inline bool chunk(const DenseLeaves &t, const double *in,
-                                                 __m512d scale, float *grad) {
+// The eight points of a chunk located: the block of voxels from their cell minus Shift (the
+// gradient's 4^3 block starts one voxel below the cell, the sample's 2^3 block at it) and
+// their fractions within the cell, p - cell. False unless every lane is in the index range
+// and its block in the table: then the chunk goes to the scalar kernel.
+template <int Shift>
+__attribute__((always_inline)) inline bool locate(const DenseLeaves &t, const double *in,
+                                                  __m512d scale, Corners &c, __m512d (&w)[3]) {
     const __m256i stride3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
     const __m512d limit = _mm512_set1_pd(double(1 << 30));  // in_index_range
     __m512d p[3];
     __m256i lo[3];
-    __m256 f[3];
     __mmask8 ok = 0xff;
     for (int a = 0; a < 3; ++a) {
         p[a] = _mm512_mul_pd(_mm512_i32gather_pd(stride3, in + a, 8), scale);
@@ -65,9 +68,10 @@ __attribute__((always_inline)) inline bool chunk(const DenseLeaves &t, const dou
     if (ok != 0xff) return false;
     __m256i leaf[3];
     for (int a = 0; a < 3; ++a) {
-        const __m256i c = _mm512_cvt_roundpd_epi32(p[a], _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
-        f[a] = _mm512_cvtpd_ps(_mm512_sub_pd(p[a], _mm512_cvtepi32_pd(c)));
-        lo[a] = _mm256_sub_epi32(c, _mm256_set1_epi32(1));
+        const __m256i cell =
+            _mm512_cvt_roundpd_epi32(p[a], _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+        w[a] = _mm512_sub_pd(p[a], _mm512_cvtepi32_pd(cell));
+        lo[a] = _mm256_sub_epi32(cell, _mm256_set1_epi32(Shift));
         // Table coordinates of lo's leaf; the block reaches at most the next one.
         leaf[a] = _mm256_sub_epi32(_mm256_srai_epi32(lo[a], 3), _mm256_set1_epi32(t.min[a]));
         ok &= _mm256_cmple_epu32_mask(leaf[a], _mm256_set1_epi32(t.size[a] - 2));
@@ -75,7 +79,6 @@ __attribute__((always_inline)) inline bool chunk(const DenseLeaves &t, const dou
     if (ok != 0xff) return false;
 
     __m256i l[3];
-    Corners c;
     for (int a = 0; a < 3; ++a) {
         l[a] = _mm256_and_si256(lo[a], _mm256_set1_epi32(7));
         for (int i = 1; i < 4; ++i) {
@@ -102,6 +105,16 @@ __attribute__((always_inline)) inline bool chunk(const DenseLeaves &t, const dou
                                      _mm512_sub_epi64(base, _mm512_set1_epi64(
                                                                 4 * (512 * a + 64 * b + 8 * d))));
             }
+    return true;
+}
+
+// The gradient kernel's differences for one chunk, x, y, z of the eight lanes in grad.
+__attribute__((always_inline)) inline bool gradient_chunk(const DenseLeaves &t, const double *in,
+                                                          __m512d scale, float *grad) {
+    Corners c;
+    __m512d w[3];
+    if (!locate<1>(t, in, scale, c, w)) return false;
+    const __m256 f[3] = {_mm512_cvtpd_ps(w[0]), _mm512_cvtpd_ps(w[1]), _mm512_cvtpd_ps(w[2])};
 
     // The 32 voxels, each gathered once: V[i][j][k] = voxel lo + (i, j, k), lane k of the
     // scalar kernel's row R[i][j]. (Written as calls in the expressions, gathers were repeated:
@@ -154,6 +167,26 @@ __attribute__((always_inline)) inline bool chunk(const DenseLeaves &t, const dou
     return true;
 }
 
+// BoxSampler's lerp: a + float((b - a) * weight), the product in double.
+__attribute__((always_inline)) inline __m256 lerp(__m256 a, __m256 b, __m512d weight) {
+    const __m512d step = _mm512_mul_pd(_mm512_cvtps_pd(_mm256_sub_ps(b, a)), weight);
+    return _mm256_add_ps(a, _mm512_cvtpd_ps(step));
+}
+
+// BoxSampler::trilinearInterpolation of one chunk, as box_sample computes it: z, then y, then x.
+__attribute__((always_inline)) inline bool sample_chunk(const DenseLeaves &t, const double *in,
+                                                        __m512d scale, double *out) {
+    Corners c;
+    __m512d w[3];
+    if (!locate<0>(t, in, scale, c, w)) return false;
+    const __m256 x0 = lerp(lerp(voxel<0, 0, 0>(c), voxel<0, 0, 1>(c), w[2]),
+                           lerp(voxel<0, 1, 0>(c), voxel<0, 1, 1>(c), w[2]), w[1]);
+    const __m256 x1 = lerp(lerp(voxel<1, 0, 0>(c), voxel<1, 0, 1>(c), w[2]),
+                           lerp(voxel<1, 1, 0>(c), voxel<1, 1, 1>(c), w[2]), w[1]);
+    _mm512_storeu_pd(out, _mm512_cvtps_pd(lerp(x0, x1, w[0])));
+    return true;
+}
+
 #pragma GCC pop_options
 
 }  // namespace
@@ -165,12 +198,21 @@ __attribute__((target("avx512f,avx512vl"))) void gradients_avx512(const DenseLea
     const __m512d scale = _mm512_set1_pd(inv_h);
     for (size_t n = 0; n + 8 <= count; n += 8) {
         float g[24];  // x, y, z of the eight lanes
-        const bool ok = chunk(table, xyz + 3 * n, scale, g);
+        const bool ok = gradient_chunk(table, xyz + 3 * n, scale, g);
         done[n / 8] = ok;
         if (!ok) continue;
         for (int lane = 0; lane < 8; ++lane)
             for (int a = 0; a < 3; ++a) grad[3 * (n + lane) + a] = g[8 * a + lane];
     }
+}
+
+__attribute__((target("avx512f,avx512vl"))) void samples_avx512(const DenseLeaves &table,
+                                                                 const double *xyz, size_t count,
+                                                                 double inv_h, double *out,
+                                                                 uint8_t *done) {
+    const __m512d scale = _mm512_set1_pd(inv_h);
+    for (size_t n = 0; n + 8 <= count; n += 8)
+        done[n / 8] = sample_chunk(table, xyz + 3 * n, scale, out + n);
 }
 
 }  // namespace levelset_grid
@@ -180,6 +222,7 @@ __attribute__((target("avx512f,avx512vl"))) void gradients_avx512(const DenseLea
 namespace levelset_grid {
 bool has_avx512() { return false; }
 void gradients_avx512(const DenseLeaves &, const double *, size_t, double, float *, uint8_t *) {}
+void samples_avx512(const DenseLeaves &, const double *, size_t, double, double *, uint8_t *) {}
 }  // namespace levelset_grid
 
 #endif

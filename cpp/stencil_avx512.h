@@ -1,6 +1,6 @@
-// The gradient stencil eight points at a time with AVX-512, chosen at run time where the CPU
-// has it. A translation unit of its own, compiled for AVX-512 and without OpenVDB: it sees a
-// grid only as the dense table of its leaves below.
+// The point kernels (gradient stencil, trilinear sample) eight points at a time with AVX-512,
+// chosen at run time where the CPU has it. A translation unit of its own, compiled for AVX-512
+// and without OpenVDB: it sees a grid only as the dense table of its leaves below.
 #pragma once
 
 #include <cstddef>
@@ -28,5 +28,11 @@ bool has_avx512();
 // points is off the index range, non-finite, or reaches outside the table.
 void gradients_avx512(const DenseLeaves &table, const double *xyz, size_t count, double inv_h,
                       float *grad, uint8_t *done);
+
+// For the `count` points at xyz (count a multiple of 8), in chunks of eight: trilinear samples
+// as box_sample computes them (OpenVDB's BoxSampler), bit for bit, in out (one per point);
+// done[c] as above.
+void samples_avx512(const DenseLeaves &table, const double *xyz, size_t count, double inv_h,
+                    double *out, uint8_t *done);
 
 }  // namespace levelset_grid

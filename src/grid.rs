@@ -330,8 +330,10 @@ impl LevelSetGrid {
         Ok(out)
     }
 
-    /// Trilinear samples of the distance at world points, world units. Runs in parallel
-    /// (TBB), one FFI call for the batch. A non-finite point gives NaN.
+    /// Trilinear samples of the distance at world points, world units: OpenVDB's
+    /// `BoxSampler`, bit for bit. Runs in parallel (TBB), one FFI call for the batch,
+    /// vectorized where the CPU has AVX-512 (as [`gradients`](Self::gradients)). A non-finite
+    /// point gives NaN.
     pub fn sample(&self, points: &[DVec3]) -> Result<Vec<f64>> {
         let mut out = vec![0f64; points.len()];
         bridge::sample_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;

@@ -150,8 +150,8 @@ fn gradients_are_central_differences_of_samples() {
     );
 }
 
-/// Batches go eight points at a time through the AVX-512 kernel where the CPU has it, single
-/// points through the scalar one: both give the same bits. On the sphere's surface every chunk
+/// Batches go eight points at a time through the AVX-512 kernels where the CPU has it, single
+/// points through the scalar ones: gradients, normals and samples get the same bits. On the sphere's surface every chunk
 /// of eight is vectored; among `mixed_points` many hold a point off the leaf table and fall
 /// back to the scalar kernel, point by point.
 #[test]
@@ -169,8 +169,14 @@ fn batches_and_single_points_agree_bit_for_bit() {
     let bits = |v: DVec3| v.to_array().map(f64::to_bits);
     let grad = g.gradients(&pts).unwrap();
     let (n, mag) = g.normals(&pts).unwrap();
+    let s = g.sample(&pts).unwrap();
     for (i, p) in pts.iter().enumerate() {
         let one = std::slice::from_ref(p);
+        assert_eq!(
+            s[i].to_bits(),
+            g.sample(one).unwrap()[0].to_bits(),
+            "sample at {p}"
+        );
         let (n1, m1) = g.normals(one).unwrap();
         assert_eq!(
             bits(grad[i]),
