@@ -60,6 +60,13 @@ public:
             slots_[i] = {o[0], o[1], o[2], leaf->buffer().data()};
         }
     }
+    // f(origin, values) for every leaf, in table order: a sequential read of the table, where
+    // the leaf nodes themselves are scattered over the heap.
+    template <typename F>
+    void for_each(F f) const {
+        for (const Slot &s : slots_)
+            if (s.data) f(Coord(s.x, s.y, s.z), s.data);
+    }
     // The values of the leaf at `origin` (a multiple of 8), or null where there is no leaf.
     const float *find(const Coord &origin) const {
         for (size_t i = hash(origin);; i = (i + 1) & mask_) {
@@ -84,60 +91,121 @@ private:
     size_t mask_ = 0;
 };
 
-// The grid's 8^3 regions as a dense array for the AVX-512 gradient kernel (DenseLeaves). Only
+// The grid's 8^3 regions as a dense array for the AVX-512 kernels (DenseLeaves). Only
 // where that is compact: a bounding box that holds at most 64 regions per leaf (table: at most
 // a quarter of the leaves' memory) and regions without a leaf of at most 64 distinct values (a
 // level set has two, the backgrounds inside and outside).
 class LeafTable {
 public:
-    static std::unique_ptr<LeafTable> build(const FloatTree &tree,
-                                            const std::vector<const LeafT *> &leaves) {
-        if (leaves.empty()) return nullptr;
+    static std::unique_ptr<LeafTable> build(const FloatTree &tree, const LeafIndex &leaves) {
         Coord lo(std::numeric_limits<int>::max()), hi(std::numeric_limits<int>::min());
-        for (const LeafT *leaf : leaves) {
-            const Coord c(leaf->origin()[0] >> 3, leaf->origin()[1] >> 3, leaf->origin()[2] >> 3);
-            lo.minComponent(c);
-            hi.maxComponent(c);
-        }
+        size_t count = 0;
+        leaves.for_each([&](const Coord &origin, const float *) {
+            lo.minComponent(origin >> 3);
+            hi.maxComponent(origin >> 3);
+            ++count;
+        });
+        if (count == 0) return nullptr;
         lo -= Coord(1), hi += Coord(1);  // the margin a stencil at the band's edge reaches
         const Coord size = hi - lo + Coord(1);
         const uint64_t total = uint64_t(size[0]) * uint64_t(size[1]) * uint64_t(size[2]);
-        if (total > 64 * uint64_t(leaves.size()) + 4096 || total >= (uint64_t(1) << 31))
-            return nullptr;
+        if (total > 64 * uint64_t(count) + 4096 || total >= (uint64_t(1) << 31)) return nullptr;
         auto t = std::unique_ptr<LeafTable>(new LeafTable);
-        t->entries_.assign(total, 0);
-        const auto index = [&](const Coord &origin) {
-            return (size_t(origin[0] / 8 - lo[0]) * size[1] + size_t(origin[1] / 8 - lo[1])) *
-                       size[2] +
-                   size_t(origin[2] / 8 - lo[2]);
-        };
-        for (const LeafT *leaf : leaves)
-            t->entries_[index(leaf->origin())] = reinterpret_cast<uintptr_t>(leaf->buffer().data());
-        ReadAccessor acc(tree);
-        float last_value = 0;
-        uintptr_t last_buffer = 0;
-        for (int x = 0; x < size[0]; ++x)
-            for (int y = 0; y < size[1]; ++y)
-                for (int z = 0; z < size[2]; ++z) {
-                    uintptr_t &e = t->entries_[(size_t(x) * size[1] + y) * size[2] + z];
-                    if (e) continue;
-                    const Coord origin(8 * (lo[0] + x), 8 * (lo[1] + y), 8 * (lo[2] + z));
-                    const float v = acc.getValue(origin);
-                    // Matched by bits, so that a NaN tile, too, finds its buffer.
-                    if (!last_buffer || std::memcmp(&v, &last_value, sizeof v) != 0) {
-                        last_buffer = t->constant_buffer(v);
-                        if (!last_buffer) return nullptr;
-                        last_value = v;
-                    }
-                    e = last_buffer;
-                }
+        t->lo_ = lo, t->size_ = size;
+        // Regions in no node hold the background; then the tiles of the nodes over the table,
+        // top down, then the leaves: one walk over the nodes, no look-up per region.
+        const auto &root = tree.root();
+        t->entries_.assign(total, t->constant_buffer(root.background()));
+        for (auto it = root.cbeginValueAll(); it; ++it)
+            if (!t->fill(it.getCoord(), Int2::DIM, *it)) return nullptr;
+        for (auto n2 = root.cbeginChildOn(); n2; ++n2)
+            if (!t->walk(*n2)) return nullptr;
+        leaves.for_each([&](const Coord &origin, const float *values) {
+            t->entries_[t->entry(origin >> 3)] = reinterpret_cast<uintptr_t>(values);
+        });
         t->view_ = {{lo[0], lo[1], lo[2]}, {size[0], size[1], size[2]}, t->entries_.data()};
         return t;
     }
     const DenseLeaves &view() const { return view_; }
 
 private:
+    using Int2 = FloatTree::RootNodeType::ChildNodeType;
     LeafTable() = default;
+
+    size_t entry(const Coord &c) const {  // c in leaf units, inside the table
+        return (size_t(c[0] - lo_[0]) * size_[1] + size_t(c[1] - lo_[1])) * size_[2] +
+               size_t(c[2] - lo_[2]);
+    }
+    bool overlaps(const Coord &origin, int dim) const {
+        for (int a = 0; a < 3; ++a)
+            if (origin[a] / 8 + dim / 8 <= lo_[a] || origin[a] / 8 >= lo_[a] + size_[a])
+                return false;
+        return true;
+    }
+    // The regions of the tile at origin (dim voxels a side) that lie in the table hold value v;
+    // false past 64 distinct tile values.
+    bool fill(const Coord &origin, int dim, float v) {
+        if (!overlaps(origin, dim)) return true;
+        const uintptr_t b = buffer_for(v);
+        if (!b) return false;
+        Coord from, to;  // leaf units, clipped to the table, half open
+        for (int a = 0; a < 3; ++a) {
+            from[a] = std::max(origin[a] / 8, lo_[a]);
+            to[a] = std::min(origin[a] / 8 + dim / 8, lo_[a] + size_[a]);
+        }
+        for (int x = from[0]; x < to[0]; ++x)
+            for (int y = from[1]; y < to[1]; ++y) {
+                const size_t row = entry(Coord(x, y, from[2]));
+                std::fill_n(entries_.begin() + row, to[2] - from[2], b);
+            }
+        return true;
+    }
+    // The tiles of an internal node's children over the table, down to the leaves' parents.
+    template <typename NodeT>
+    bool walk(const NodeT &node) {
+        using ChildT = typename NodeT::ChildNodeType;
+        constexpr int N = 1 << NodeT::LOG2DIM, D = int(ChildT::DIM);
+        const Coord o = node.origin();
+        Coord from, to;  // child indices over the table, half open
+        for (int a = 0; a < 3; ++a) {
+            from[a] = std::clamp((lo_[a] * 8 - o[a]) / D, 0, N);
+            to[a] = std::clamp(((lo_[a] + size_[a]) * 8 - o[a] + D - 1) / D, 0, N);
+        }
+        const auto &mask = node.getChildMask();
+        for (int i = from[0]; i < to[0]; ++i)
+            for (int j = from[1]; j < to[1]; ++j) {
+                // Children of the leaves' parents are one region each: their entries are
+                // consecutive along k (the leaves' own are written afterwards).
+                size_t e = 0;
+                if constexpr (std::is_same_v<ChildT, LeafT>)
+                    e = entry((o >> 3).offsetBy(i, j, from[2]));
+                for (int k = from[2]; k < to[2]; ++k, ++e) {
+                    const openvdb::Index n = openvdb::Index((i * N + j) * N + k);
+                    const auto &child = node.getTable()[n];
+                    if constexpr (std::is_same_v<ChildT, LeafT>) {
+                        if (mask.isOn(n)) continue;
+                        const uintptr_t b = buffer_for(child.getValue());
+                        if (!b) return false;
+                        entries_[e] = b;
+                    } else if (!mask.isOn(n)) {
+                        if (!fill(o.offsetBy(i * D, j * D, k * D), D, child.getValue()))
+                            return false;
+                    } else if (!walk(*child.getChild())) {
+                        return false;
+                    }
+                }
+            }
+        return true;
+    }
+    // constant_buffer(v), asked only when v differs from the last value: consecutive tiles
+    // mostly share one. Matched by bits, so that a NaN tile, too, finds its buffer.
+    uintptr_t buffer_for(float v) {
+        if (!last_buffer_ || std::memcmp(&v, &last_value_, sizeof v) != 0) {
+            last_buffer_ = constant_buffer(v);
+            last_value_ = v;
+        }
+        return last_buffer_;
+    }
     // The buffer of 512 copies of v (0 past 64 distinct values).
     uintptr_t constant_buffer(float v) {
         for (size_t i = 0; i < values_.size(); ++i)
@@ -149,8 +217,11 @@ private:
         std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
         return reinterpret_cast<uintptr_t>(constants_.back().get());
     }
+    Coord lo_, size_;  // leaf units
     DenseLeaves view_{};
     std::vector<uintptr_t> entries_;
+    float last_value_ = 0;
+    uintptr_t last_buffer_ = 0;
     std::vector<float> values_;
     std::vector<std::unique_ptr<float[]>> constants_;
 };
@@ -186,7 +257,7 @@ struct Grid::Impl {
 
     const DenseLeaves *dense_leaves() const {
         std::call_once(table_once,
-                       [this] { table = LeafTable::build(grid->tree(), leaf_array()); });
+                       [this] { table = LeafTable::build(grid->tree(), leaf_index()); });
         return table ? &table->view() : nullptr;
     }
 };

@@ -166,10 +166,36 @@ fn batches_and_single_points_agree_bit_for_bit() {
         let a = i as f64 * 2.399_963_229_728_653;
         centre + 5.0 * DVec3::new(r * a.cos(), r * a.sin(), z)
     }));
+    assert_batch_is_single_points(&g, &pts);
+}
+
+/// The same deep inside a sphere whose interior holds a 128³ tile (the cube from the origin,
+/// its far corner 111 voxels from the centre of a sphere of 120): the vector kernels' leaf
+/// table takes such tiles from the tree's internal nodes, the scalar kernels from look-ups.
+#[test]
+fn batches_read_inside_tiles_like_single_points() {
+    let centre = DVec3::splat(6.4);
+    let g = LevelSetGrid::sphere(centre, 12.0, 0.1, 3.0).unwrap();
+    let mut rng = SmallRng::seed_from_u64(3);
+    let pts: Vec<DVec3> = (0..8_000)
+        .map(|_| centre + (DVec3::from_array(rng.random()) * 2.0 - 1.0) * 12.5)
+        .collect();
+    let inside = g
+        .sample(&pts)
+        .unwrap()
+        .iter()
+        .filter(|&&d| d == -g.background() as f64)
+        .count();
+    assert!(inside > 1_000, "{inside} points in inside tiles");
+    assert_batch_is_single_points(&g, &pts);
+}
+
+/// Gradients, normals and samples of `pts` as one batch against one call per point, bit for bit.
+fn assert_batch_is_single_points(g: &LevelSetGrid, pts: &[DVec3]) {
     let bits = |v: DVec3| v.to_array().map(f64::to_bits);
-    let grad = g.gradients(&pts).unwrap();
-    let (n, mag) = g.normals(&pts).unwrap();
-    let s = g.sample(&pts).unwrap();
+    let grad = g.gradients(pts).unwrap();
+    let (n, mag) = g.normals(pts).unwrap();
+    let s = g.sample(pts).unwrap();
     for (i, p) in pts.iter().enumerate() {
         let one = std::slice::from_ref(p);
         assert_eq!(
