@@ -6,7 +6,9 @@
 // without contraction into FMA, so the results are the same bit for bit.
 #include "levelset-grid/cpp/stencil_avx512.h"
 
-#if defined(__x86_64__) && defined(__GNUC__)
+// GCC only: the kernels, lambdas included, are compiled for AVX-512 by `#pragma GCC target`.
+// With another compiler, or off x86-64, has_avx512() is false and the scalar kernels run.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 
 #include <immintrin.h>
 #include <type_traits>
