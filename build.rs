@@ -98,8 +98,8 @@ fn main() {
         .file("cpp/stencil_avx512.cc")
         .includes(&includes)
         .std("c++17")
-        // The AVX-512 gradient kernel gives the scalar kernel's results bit for bit: no mul+add
-        // may become an FMA, which rounds once instead of twice.
+        // The AVX-512 kernels give the scalar kernels' results bit for bit: no mul+add may
+        // become an FMA, which rounds once instead of twice.
         .flag("-ffp-contract=off")
         .flag_if_supported("-Wno-deprecated-declarations")
         .flag_if_supported("-Wno-unused-parameter")

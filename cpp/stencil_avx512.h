@@ -18,7 +18,7 @@ struct DenseLeaves {
     const uintptr_t *entries;
 };
 
-// Whether this CPU runs the kernel below (AVX-512 F, VL and DQ).
+// Whether this CPU runs the kernels below (AVX-512 F and VL).
 bool has_avx512();
 
 // For the `count` points at xyz (x, y, z world coordinates each), scaled by inv_h into index

@@ -151,9 +151,9 @@ fn gradients_are_central_differences_of_samples() {
 }
 
 /// Batches go eight points at a time through the AVX-512 kernels where the CPU has it, single
-/// points through the scalar ones: gradients, normals and samples get the same bits. On the sphere's surface every chunk
-/// of eight is vectored; among `mixed_points` many hold a point off the leaf table and fall
-/// back to the scalar kernel, point by point.
+/// points through the scalar ones: gradients, normals and samples get the same bits. On the
+/// sphere's surface every chunk of eight is vectored; among `mixed_points` many hold a point
+/// off the leaf table and fall back to the scalar kernel, point by point.
 #[test]
 fn batches_and_single_points_agree_bit_for_bit() {
     let (g, mut pts) = kernel_test_sphere(4_000);
