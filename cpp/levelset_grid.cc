@@ -91,6 +91,25 @@ private:
     size_t mask_ = 0;
 };
 
+// Buffers of 512 copies of one value, for the regions without a leaf (a tile or the
+// background), so that kernels index every region like a leaf: one per distinct value, matched
+// by bits (so that a NaN tile, too, finds its buffer). A level set has two values.
+class ConstantBuffers {
+public:
+    // The buffer of v; null when v would be value number limit + 1.
+    const float *get(float v, size_t limit = std::numeric_limits<size_t>::max()) {
+        for (const auto &b : buffers_)
+            if (std::memcmp(&b[0], &v, sizeof v) == 0) return b.get();
+        if (buffers_.size() == limit) return nullptr;
+        buffers_.emplace_back(new float[LeafT::SIZE]);
+        std::fill(buffers_.back().get(), buffers_.back().get() + LeafT::SIZE, v);
+        return buffers_.back().get();
+    }
+
+private:
+    std::vector<std::unique_ptr<float[]>> buffers_;
+};
+
 // The grid's 8^3 regions as a dense array for the AVX-512 kernels (DenseLeaves). Only
 // where that is compact: a bounding box that holds at most 64 regions per leaf (table: at most
 // a quarter of the leaves' memory) and regions without a leaf of at most 64 distinct values (a
@@ -115,7 +134,7 @@ public:
         // Regions in no node hold the background; then the tiles of the nodes over the table,
         // top down, then the leaves: one walk over the nodes, no look-up per region.
         const auto &root = tree.root();
-        t->entries_.assign(total, t->constant_buffer(root.background()));
+        t->entries_.assign(total, t->buffer_for(root.background()));
         for (auto it = root.cbeginValueAll(); it; ++it)
             if (!t->fill(it.getCoord(), Int2::DIM, *it)) return nullptr;
         for (auto n2 = root.cbeginChildOn(); n2; ++n2)
@@ -197,33 +216,21 @@ private:
             }
         return true;
     }
-    // constant_buffer(v), asked only when v differs from the last value: consecutive tiles
-    // mostly share one. Matched by bits, so that a NaN tile, too, finds its buffer.
+    // The address of v's constant buffer (0 past 64 distinct values), looked up only when v
+    // differs from the last value: consecutive tiles mostly share one.
     uintptr_t buffer_for(float v) {
         if (!last_buffer_ || std::memcmp(&v, &last_value_, sizeof v) != 0) {
-            last_buffer_ = constant_buffer(v);
+            last_buffer_ = reinterpret_cast<uintptr_t>(constants_.get(v, 64));
             last_value_ = v;
         }
         return last_buffer_;
     }
-    // The buffer of 512 copies of v (0 past 64 distinct values).
-    uintptr_t constant_buffer(float v) {
-        for (size_t i = 0; i < values_.size(); ++i)
-            if (std::memcmp(&values_[i], &v, sizeof v) == 0)
-                return reinterpret_cast<uintptr_t>(constants_[i].get());
-        if (values_.size() == 64) return 0;
-        values_.push_back(v);
-        constants_.emplace_back(new float[LeafT::SIZE]);
-        std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
-        return reinterpret_cast<uintptr_t>(constants_.back().get());
-    }
     Coord lo_, size_;  // leaf units
     DenseLeaves view_{};
     std::vector<uintptr_t> entries_;
+    ConstantBuffers constants_;
     float last_value_ = 0;
     uintptr_t last_buffer_ = 0;
-    std::vector<float> values_;
-    std::vector<std::unique_ptr<float[]>> constants_;
 };
 
 struct Grid::Impl {
@@ -527,12 +534,12 @@ inline bool avx512() {
     return yes;
 }
 
-// The points [n, end) in runs of at most kVectorRun, each a multiple of 8, for an AVX-512 kernel:
-// kernel(n, run, done) computes the chunks of eight it can and says which in done; point(n + i,
-// i) computes the points of the others; after(n, run) follows each run. Returns where the runs
-// end (the last end - n mod 8 points are left to the caller).
 constexpr size_t kVectorRun = 256;
 
+// The points [n, end) in runs of at most kVectorRun, each a multiple of 8, for an AVX-512
+// kernel: kernel(n, run, done) computes the chunks of eight it can and says which in done;
+// point(n + i, i) computes the points of the others; after(n, run) follows each run. Returns
+// where the runs end (the last end - n mod 8 points are left to the caller).
 template <typename Kernel, typename Point, typename After>
 size_t vector_runs(size_t n, size_t end, Kernel kernel, Point point, After after) {
     uint8_t done[kVectorRun / 8];
@@ -590,18 +597,7 @@ private:
             data_[slot] = values;
             return;
         }
-        // A level set has few distinct tile values (the two backgrounds): one buffer each,
-        // matched by bits (so that a NaN tile, too, gets one buffer).
-        const float v = acc_.getValue(origin);
-        auto it = std::find_if(constants_.begin(), constants_.end(), [&](const auto &b) {
-            return std::memcmp(&b[0], &v, sizeof v) == 0;
-        });
-        if (it == constants_.end()) {
-            constants_.emplace_back(new float[LeafT::SIZE]);
-            std::fill(constants_.back().get(), constants_.back().get() + LeafT::SIZE, v);
-            it = constants_.end() - 1;
-        }
-        data_[slot] = it->get();
+        data_[slot] = constants_.get(acc_.getValue(origin));
     }
 
     const LeafIndex &index_;
@@ -611,7 +607,7 @@ private:
     uint64_t filled_ = 0;
     int32_t keys_[64][3];
     const float *data_[64];
-    std::vector<std::unique_ptr<float[]>> constants_;
+    ConstantBuffers constants_;
 };
 
 // The leaves an N^3 block of voxels from lo reaches (N <= 8): P[a][b][d] for side a, b, d of
