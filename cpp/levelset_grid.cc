@@ -756,10 +756,10 @@ __attribute__((always_inline)) inline void gather_rows(v4f (&R)[4][4], const Blo
 // gradient). Trilinear interpolation commutes with shifts, so that is the trilinear
 // interpolation of the cell corners' central differences, which read 32 voxels of the 4x4x4
 // block around the cell: gathered as z-rows of four, one vector load each, the differences
-// taken on whole rows. Calls finish(first, n, d) for consecutive runs of n
-// points from `first`, with their differences in d (x, y, z per point; floats, as the kernel
-// computes them); points off the index range get NaN (non-finite input) or zero (far outside
-// every leaf: the background is constant there).
+// taken on whole rows. Calls finish(first, n, d) for consecutive runs of n points from
+// `first`, with their differences in d (x, y, z per point; floats, as the kernel computes
+// them); points off the index range get NaN (non-finite input) or zero (far outside every
+// leaf: the background is constant there).
 template <typename Finish>
 void index_gradients(const Grid &g, const double *xyz, size_t count, Finish finish) {
     const FloatGrid &grid = G(g);
