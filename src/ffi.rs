@@ -79,6 +79,39 @@ pub(crate) mod bridge {
         volume: f64,
     }
 
+    /// A point or vector, world units.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct Point3 {
+        x: f64,
+        y: f64,
+        z: f64,
+    }
+
+    /// One part of a tool body in the tool frame (t along the axis from the tip): the points
+    /// within `offset` of the cylinder of radius `core_radius` over t in [t0, t1].
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct BodyPart {
+        core_radius: f64,
+        t0: f64,
+        t1: f64,
+        offset: f64,
+    }
+
+    /// A straight tip move with a fixed unit axis, world units.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct SweptMove {
+        start: Point3,
+        end: Point3,
+        axis: Point3,
+    }
+
+    /// What a removal took: the volume (world units³) and the leaves whose values changed.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct Removal {
+        volume: f64,
+        leaves: u64,
+    }
+
     /// A grid axis.
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
     #[repr(u8)]
@@ -204,6 +237,15 @@ pub(crate) mod bridge {
             width: f64,
             height: f64,
         ) -> Result<()>;
+
+        include!("levelset-grid/cpp/removal.h");
+        /// Takes the union of the bodies swept along `moves` from `g`: max(φ, −swept) in the
+        /// band, all values computed before any is written.
+        fn remove_swept(
+            g: Pin<&mut Grid>,
+            body: &[BodyPart],
+            moves: &[SweptMove],
+        ) -> Result<Removal>;
     }
 }
 

@@ -145,6 +145,7 @@ pub mod output;
 mod pathing;
 mod primitives;
 pub mod reference;
+mod removal;
 mod section;
 mod slice;
 mod vdb;
@@ -170,6 +171,7 @@ pub use levelset_contour::{geo_types, to_multi_polygon};
 pub use levelset_contour::{BBox, ContourError, DVec2, DenseField, Polygon, Ring};
 pub use mesh::{TriangleMesh, WELD_TOLERANCE};
 pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_WIDTH};
+pub use removal::Removal;
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
 

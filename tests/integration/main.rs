@@ -9,6 +9,7 @@ mod hybrid;
 mod models;
 mod msrv;
 mod pathing;
+mod removal;
 mod section;
 mod slicing;
 mod validity;

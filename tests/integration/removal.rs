@@ -1,0 +1,179 @@
+//! Material removal on analytic stock: removed volumes against closed forms, the grid left a
+//! valid level set, and bad moves refused with the grid untouched.
+
+use glam::DVec3;
+use levelset_grid::{Cutter, LevelSetGrid, Pose};
+use std::f64::consts::PI;
+
+const H: f64 = 0.2;
+
+fn stock() -> LevelSetGrid {
+    LevelSetGrid::cuboid(DVec3::splat(-20.0), DVec3::splat(20.0), H, 3.0).unwrap()
+}
+
+fn cutter(spec: &str) -> Cutter {
+    spec.parse().unwrap()
+}
+
+fn pass(z: f64, pieces: usize) -> Vec<(Pose, DVec3)> {
+    let x = |i: usize| -25.0 + 50.0 * i as f64 / pieces as f64;
+    (0..pieces)
+        .map(|i| {
+            let p = Pose::new(DVec3::new(x(i), 0.0, z), DVec3::Z).unwrap();
+            (p, DVec3::new(x(i + 1), 0.0, z))
+        })
+        .collect()
+}
+
+/// Removes, checks that the grid's own volume changed by about as much (levelSetMeasure
+/// rounds the groove's sharp rims off: −1.2 % on the 1.5 mm groove, −7.5 % on the 0.5 mm one),
+/// and returns the removed volume.
+fn removed(grid: &mut LevelSetGrid, spec: &str, moves: &[(Pose, DVec3)]) -> f64 {
+    let before = grid.measure().unwrap().volume;
+    let r = grid.remove_swept(&cutter(spec), moves).unwrap();
+    let after = grid.measure().unwrap().volume;
+    assert!(
+        ((before - after) - r.volume).abs() < 0.1 * r.volume + 0.5,
+        "{spec}: reported {} vs measured {}",
+        r.volume,
+        before - after
+    );
+    assert_eq!(r.moves, moves.len());
+    r.volume
+}
+
+fn close(got: f64, exact: f64, rel: f64, what: &str) {
+    assert!(
+        (got - exact).abs() <= rel * exact,
+        "{what}: {got} vs exact {exact} ({:+.3} %)",
+        100.0 * (got - exact) / exact
+    );
+}
+
+#[test]
+fn level_passes_through_a_box_remove_the_grooves_cross_section_times_its_length() {
+    // Ball 1.5 mm deep: a circular segment of the 3 mm radius.
+    let (r, d): (f64, f64) = (3.0, 1.5);
+    let segment = r * r * ((r - d) / r).acos() - (r - d) * (2.0 * r * d - d * d).sqrt();
+    close(
+        removed(&mut stock(), "ball:6:30", &pass(18.5, 1)),
+        segment * 40.0,
+        0.01,
+        "ball",
+    );
+    // The same pass as 1 mm moves, in one call and move by move.
+    let moves = pass(18.5, 50);
+    close(
+        removed(&mut stock(), "ball:6:30", &moves),
+        segment * 40.0,
+        0.01,
+        "ball, batched",
+    );
+    let mut g = stock();
+    let one_by_one: f64 = moves
+        .iter()
+        .map(|m| removed(&mut g, "ball:6:30", std::slice::from_ref(m)))
+        .sum();
+    close(one_by_one, segment * 40.0, 0.01, "ball, one by one");
+    // Flat: a 6 × 1.5 rectangle. Bull nose r = 1: the rectangle less two corners of
+    // (1 − π/4) r² each.
+    close(
+        removed(&mut stock(), "flat:6:30", &pass(18.5, 1)),
+        9.0 * 40.0,
+        0.01,
+        "flat",
+    );
+    let bull = 9.0 - 2.0 * (1.0 - PI / 4.0);
+    close(
+        removed(&mut stock(), "bull:6:1:30", &pass(18.5, 1)),
+        bull * 40.0,
+        0.01,
+        "bull",
+    );
+    // 0.5 mm deep.
+    let d = 0.5;
+    let shallow = r * r * ((r - d) / r).acos() - (r - d) * (2.0 * r * d - d * d).sqrt();
+    close(
+        removed(&mut stock(), "ball:6:30", &pass(19.5, 1)),
+        shallow * 40.0,
+        0.03,
+        "shallow",
+    );
+}
+
+#[test]
+fn oblique_and_axial_moves_inside_material_remove_the_swept_volume() {
+    // Bodies wholly inside the stock: the removed volume is the swept body's.
+    let start = Pose::new(DVec3::new(-4.0, 1.0, -12.0), DVec3::Z).unwrap();
+    let d = DVec3::new(5.0, 0.0, 3.0);
+    // Ball r = 2, core segment 16 long: Steiner's formula for a parallelogram grown by r.
+    let (r, l) = (2.0, 16.0);
+    let area = l * d.x;
+    let exact = 2.0 * area * r + PI * (l + d.length()) * r * r + 4.0 / 3.0 * PI * r.powi(3);
+    let got = removed(&mut stock(), "ball:4:20", &[(start, start.tip + d)]);
+    close(got, exact, 0.01, "oblique ball");
+    // Flat R = 2, L = 20: the cylinder plus its shadow along the move times the move's length.
+    let (rr, ll) = (2.0, 20.0);
+    let cos = d.z / d.length();
+    let sin = d.x / d.length();
+    let exact = PI * rr * rr * ll + d.length() * (PI * rr * rr * cos + 2.0 * rr * ll * sin);
+    let got = removed(&mut stock(), "flat:4:20", &[(start, start.tip + d)]);
+    close(got, exact, 0.01, "oblique flat");
+    // A plunge along the axis: a longer cylinder.
+    let plunge = start.tip + DVec3::new(0.0, 0.0, 6.0);
+    let got = removed(&mut stock(), "flat:4:20", &[(start, plunge)]);
+    close(got, PI * rr * rr * (ll + 6.0), 0.01, "plunge");
+}
+
+#[test]
+fn a_machined_grid_is_a_level_set_that_slices_and_samples_like_any_other() {
+    let mut g = stock();
+    removed(&mut g, "ball:6:30", &pass(18.5, 10));
+    // On the groove's floor the distance is zero; the groove's centre line is outside.
+    let d = g
+        .sample(&[
+            DVec3::new(0.0, 0.0, 18.5),
+            DVec3::new(0.0, 0.0, 19.5),
+            DVec3::new(0.0, 0.0, 17.5),
+        ])
+        .unwrap();
+    assert!(d[0].abs() < 0.02 * H, "floor {}", d[0]);
+    assert!(d[1] > 0.0 && d[2] < 0.0, "{d:?}");
+    // Every section of the machined top is a valid set of rings with the groove in it.
+    let s = levelset_grid::CrossSection::new(&g, levelset_grid::Axis::X, 0.1)
+        .unwrap()
+        .polygons(0.0)
+        .unwrap();
+    assert_eq!(s.len(), 1);
+    let area: f64 = s.iter().map(|p| p.area()).sum();
+    let r: f64 = 3.0;
+    let segment = r * r * (0.5f64).acos() - 1.5 * (2.0 * r * 1.5 - 2.25f64).sqrt();
+    close(area, 1600.0 - segment, 0.005, "section area");
+}
+
+#[test]
+fn bad_moves_are_refused_and_leave_the_grid_untouched() {
+    let mut g = stock();
+    let reference = g.try_clone().unwrap();
+    let p = Pose::new(DVec3::new(0.0, 0.0, 18.0), DVec3::Z).unwrap();
+    let bad = [
+        vec![(p, p.tip)],
+        vec![(p, DVec3::new(f64::NAN, 0.0, 0.0))],
+        vec![
+            (p, DVec3::new(5.0, 0.0, 18.0)),
+            (p, DVec3::new(f64::INFINITY, 0.0, 0.0)),
+        ],
+    ];
+    for moves in bad {
+        let e = g.remove_swept(&cutter("ball:6:30"), &moves).unwrap_err();
+        assert!(e.to_string().contains("move"), "{e}");
+        assert!(g.identical(&reference));
+    }
+    // A move through empty space removes nothing and changes nothing.
+    let far = Pose::new(DVec3::new(100.0, 0.0, 0.0), DVec3::Z).unwrap();
+    let r = g
+        .remove_swept(&cutter("ball:6:30"), &[(far, DVec3::new(110.0, 0.0, 0.0))])
+        .unwrap();
+    assert_eq!((r.volume, r.leaves_changed), (0.0, 0));
+    assert!(g.identical(&reference));
+}
