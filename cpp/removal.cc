@@ -257,7 +257,7 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
     }
     for (size_t j = 0; j < jobs.size(); ++j) {
         const float *v = values[j].data();
-        if (changed[j] && masks[j].isOff() &&
+        if (masks[j].isOff() &&
             std::all_of(v, v + 512, [&](float x) { return x == v[0]; }))
             acc.addTile(1, jobs[j].leaf->origin(), v[0], false);
     }

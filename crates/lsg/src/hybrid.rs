@@ -1,4 +1,5 @@
-//! The hybrid-cell commands: `lsg check`, `drop`, `partial`, and `info --format json`.
+//! The hybrid-cell commands: `lsg check`, `drop`, `avoid`, `partial`, `remove`, and
+//! `info --format json`.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,7 +9,7 @@ use clap::Args;
 use glam::{DVec2, DVec3};
 use levelset_grid::levelset_cam::{AvoidSettings, CheckSettings, Part};
 use levelset_grid::{
-    Axis, BuildState, CollisionModel, CollisionSettings, CuttingTool, LevelSetGrid, Pose,
+    Axis, BuildState, CollisionModel, CollisionSettings, Cutter, CuttingTool, LevelSetGrid, Pose,
 };
 
 use crate::{bar, kind, lib, load, read_mesh, BuildArgs, CliResult, Kind};
@@ -122,6 +123,23 @@ pub struct PartialArgs {
     axis: Axis,
     /// Writes the partial part as a .vdb.
     #[arg(short = 'o', long = "out", value_name = "PARTIAL.vdb")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct RemoveArgs {
+    /// The model or stock: .stl, .obj or .vdb.
+    model: PathBuf,
+    #[command(flatten)]
+    build: BuildArgs,
+    /// Cutter: `ball:D[:L]`, `flat:D[:L]` or `bull:D:r[:L]` (mm; L, the stick-out, defaults to 5·D).
+    #[arg(long, value_name = "SPEC")]
+    tool: String,
+    /// Moves: CSV with header `x0,y0,z0,x1,y1,z1` (straight tip moves, axis +z).
+    #[arg(long, value_name = "MOVES.csv")]
+    moves: PathBuf,
+    /// Writes the machined grid as a .vdb.
+    #[arg(short = 'o', long = "out", value_name = "OUT.vdb")]
     out: Option<PathBuf>,
 }
 
@@ -411,6 +429,62 @@ pub fn cmd_partial(a: &PartialArgs) -> CliResult<()> {
     )?;
     if let Some(out) = &a.out {
         state.partial().write_vdb(out).map_err(lib)?;
+    }
+    Ok(())
+}
+
+pub fn cmd_remove(a: &RemoveArgs) -> CliResult<()> {
+    let cutter: Cutter = a.tool.parse().map_err(|e| format!("--tool: {e}"))?;
+    let (rows, _) = read_numbers(&a.moves, &["x0", "y0", "z0", "x1", "y1", "z1"], &[])?;
+    let moves = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let (p, q) = (DVec3::new(r[0], r[1], r[2]), DVec3::new(r[3], r[4], r[5]));
+            if p == q {
+                return Err(format!(
+                    "{}: move {i} (line {}) has zero length",
+                    a.moves.display(),
+                    i + 2
+                ));
+            }
+            Pose::new(p, DVec3::Z)
+                .map(|p| (p, q))
+                .map_err(|e| format!("{}: move {i} (line {}): {e}", a.moves.display(), i + 2))
+        })
+        .collect::<CliResult<Vec<_>>>()?;
+    let mut m = load(&a.model, &a.build)?;
+    let before = m.grid.measure().map_err(lib)?.volume;
+    // Batches of moves are one sweep each (cheaper than move by move); a long file is cut into
+    // about a hundred of them for the progress bar.
+    let chunk = (moves.len() / 100).max(256);
+    let pb = bar(moves.len() as u64, "removing");
+    let t = Instant::now();
+    let mut removed = 0.0;
+    for batch in moves.chunks(chunk) {
+        removed += m.grid.remove_swept(&cutter, batch).map_err(lib)?.volume;
+        if let Some(pb) = &pb {
+            pb.inc(batch.len() as u64);
+        }
+    }
+    let elapsed = t.elapsed();
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    eprintln!(
+        "removed {} moves in {:.1} ms",
+        moves.len(),
+        elapsed.as_secs_f64() * 1e3
+    );
+    let after = m.grid.measure().map_err(lib)?.volume;
+    if removed == 0.0 {
+        eprintln!("lsg: warning: no move reached material");
+    }
+    say!(
+        "removed volume {removed:.4} mm3 (volume {before:.4} -> {after:.4} mm3 by levelSetMeasure)"
+    )?;
+    if let Some(out) = &a.out {
+        m.grid.write_vdb(out).map_err(lib)?;
     }
     Ok(())
 }

@@ -91,6 +91,8 @@ enum Command {
     Partial(hybrid::PartialArgs),
     /// A collision-free alternative to a planned path: colliding stretches lifted.
     Avoid(hybrid::AvoidArgs),
+    /// Removes what a cutter sweeps along straight moves: prints the removed volume.
+    Remove(hybrid::RemoveArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -616,6 +618,7 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Drop(a) => hybrid::cmd_drop(&a),
         Command::Partial(a) => hybrid::cmd_partial(&a),
         Command::Avoid(a) => hybrid::cmd_avoid(&a),
+        Command::Remove(a) => hybrid::cmd_remove(&a),
         Command::Slice(a) => cmd_slice(&a),
         Command::Path(a) => paths::cmd_path(&a),
     }

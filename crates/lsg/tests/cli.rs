@@ -588,3 +588,51 @@ fn avoid_and_paths_on_the_built_part() {
         zs.iter().fold(f64::MIN, |a, &b| a.max(b))
     );
 }
+
+#[test]
+fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
+    let dir = scratch("remove");
+    let stl = cylinder_stl(&dir);
+    let moves = dir.join("moves.csv");
+    // A 4 mm flat end plunging 2 mm into the top face at the centre: a hole of π·2²·2 mm³.
+    std::fs::write(&moves, "x0,y0,z0,x1,y1,z1\n0,0,12,0,0,8\n").unwrap();
+    let out_vdb = dir.join("machined.vdb");
+    let (s, o) = (stl.to_str().unwrap(), out_vdb.to_str().unwrap());
+    let m = moves.to_str().unwrap();
+    let out = lsg_ok(&["remove", s, "--tool", "flat:4:20", "--moves", m, "-o", o]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("removed 1 moves in"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: f64 = text
+        .strip_prefix("removed volume ")
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    let exact = std::f64::consts::PI * 8.0;
+    assert!((v - exact).abs() < 0.01 * exact, "{v} vs {exact}");
+    // The machined grid reads back with the hole: its floor at z = 8 on the axis.
+    let info = lsg_ok(&["info", o, "--format", "json"]);
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let whole = std::f64::consts::PI * 25.0 * 10.0;
+    assert!(info["volume_mm3"].as_f64().unwrap() < whole - 0.9 * exact);
+    // Bad moves: one line naming the file's line, nothing written.
+    let bad = dir.join("bad.vdb");
+    for body in [
+        "x0,y0,z0,x1,y1,z1\n0,0,12,0,0,12\n",
+        "x0,y0,z0,x1,y1,z1\n0,0,nan,0,0,8\n",
+    ] {
+        std::fs::write(&moves, body).unwrap();
+        let out = lsg(&[
+            "remove",
+            s,
+            "--tool",
+            "flat:4:20",
+            "--moves",
+            m,
+            "-o",
+            bad.to_str().unwrap(),
+        ]);
+        assert_one_line_error(&out);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
+        assert!(!bad.exists());
+    }
+}
