@@ -39,6 +39,39 @@ void for_each_tile(const FloatGrid &g, F f) {
         if (it.getBoundingBox(box)) f(box, *it);
     }
 }
+// What bounds the built part: removed material stays removed (max with −removed) and a base
+// (stock, build plate) stays material (min with base). Empty grids bound nothing and cost no
+// lookups.
+class Bounds {
+public:
+    Bounds(const Grid &removed, const Grid &base, const FloatGrid &part)
+        : removed_(G(removed)), base_(G(base)),
+          with_removed_(!removed_.tree().empty()), with_base_(!base_.tree().empty()) {
+        check_same_transform(part, removed_);
+        check_same_transform(part, base_);
+    }
+    class Access {
+    public:
+        explicit Access(const Bounds &b)
+            : b_(b), removed_(b.removed_.getConstAccessor()), base_(b.base_.getConstAccessor()) {}
+        float apply(float built, const Coord &ijk) {
+            if (b_.with_removed_) built = std::max(built, -removed_.getValue(ijk));
+            if (b_.with_base_) built = std::min(built, base_.getValue(ijk));
+            return built;
+        }
+
+    private:
+        const Bounds &b_;
+        FloatGrid::ConstAccessor removed_, base_;
+    };
+    Access access() const { return Access(*this); }
+    // Whether anything bounds the part (else a copy of it is the built part).
+    bool active() const { return with_removed_ || with_base_; }
+
+private:
+    const FloatGrid &removed_, &base_;
+    bool with_removed_, with_base_;
+};
 }  // namespace
 
 void export_leaves(const Grid &g, rust::Slice<Ijk> origins, rust::Slice<float> values) {
@@ -82,13 +115,14 @@ std::unique_ptr<Grid> empty_like(const Grid &g) {
     return wrap(out);
 }
 
-void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis axis,
-                    double from, double to) {
+void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, const Grid &removed, const Grid &base,
+                    GridAxis axis, double from, double to) {
     const FloatGrid &src = G(part);
     FloatGrid &dst = modify(partial);
     check_same_transform(src, dst);
     const FloatGrid &bead_grid = G(beads);
     const bool with_beads = bead_grid.tree().leafCount() > 0;
+    const Bounds bounds(removed, base, src);
     require(std::isfinite(to) && !(from > to), "deposit range");
     const int a = int(axis);
     require(a >= 0 && a < 3, "axis");
@@ -117,7 +151,7 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis
         const LeafT &leaf = *it;
         const int k0 = leaf.origin()[a], k1 = k0 + 7;
         if (k1 < kmin || k0 > kmax) continue;
-        if (k1 <= k_done) {
+        if (k1 <= k_done && !bounds.active()) {
             // Wholly below the front's band: a copy of the part's leaf.
             dst.tree().addLeaf(new LeafT(leaf));
             continue;
@@ -131,9 +165,9 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis
         if (box.empty() || p > 0) return;  // outside the part: the partial part is too
         CoordBBox below = box;
         below.max()[a] = std::min(box.max()[a], k_done);
-        if (!below.empty()) dst.tree().fill(below, -bg, false);
+        if (!below.empty() && !bounds.active()) dst.tree().fill(below, -bg, false);
         CoordBBox cap = box;
-        cap.min()[a] = std::max(box.min()[a], k_done + 1);
+        if (!bounds.active()) cap.min()[a] = std::max(box.min()[a], k_done + 1);
         if (cap.empty()) return;
         // Tiles are whole leaves (or more) and leaf-aligned.
         for (int x = cap.min()[0] & ~7; x <= cap.max()[0]; x += 8)
@@ -146,6 +180,7 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis
     const int su = stride[(a + 1) % 3], sv = stride[(a + 2) % 3], sw = stride[a];
     tbb::parallel_for(tbb::blocked_range<size_t>(0, jobs.size(), 16), [&](const auto &r) {
         openvdb::FloatGrid::ConstAccessor bead_acc = bead_grid.getConstAccessor();
+        Bounds::Access lim = bounds.access();
         for (size_t j = r.begin(); j < r.end(); ++j) {
             const Job &job = jobs[j];
             const int base = job.dst->origin()[a];
@@ -163,7 +198,8 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis
                         const float d = with_beads
                             ? std::min(front, bead_acc.getValue(job.dst->offsetToGlobalCoord(n)))
                             : front;
-                        const float x = std::min(std::max(p, d), bg);
+                        const float x =
+                            std::min(lim.apply(std::max(p, d), job.dst->offsetToGlobalCoord(n)), bg);
                         const bool on = std::abs(x) < bg;
                         out[n] = on ? x : (x < 0 ? -bg : bg);
                         mask.set(n, on);
@@ -171,15 +207,26 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis
             }
         }
     });
+    // Leaves made from tiles that stayed uniform (wholly inside or outside) are tiles again.
+    for (const Job &job : jobs) {
+        const float *v = job.dst->buffer().data();
+        // A copy: addTile deletes the leaf before it stores the value.
+        const float value = v[0];
+        if (job.dst->isEmpty() && std::all_of(v, v + 512, [&](float x) { return x == value; }))
+            acc.addTile(1, job.dst->origin(), value, false);
+    }
 }
 
-void deposit_bead(Grid &partial, const Grid &part, Grid &beads, GridAxis axis, double front,
-                  rust::Slice<const double> polyline, double width, double height) {
+void deposit_bead(Grid &partial, const Grid &part, Grid &beads, const Grid &removed, const Grid &base,
+                  GridAxis axis, double front, rust::Slice<const double> polyline, double width,
+                  double height) {
     const FloatGrid &src = G(part);
     FloatGrid &dst = modify(partial);
     FloatGrid &bead = modify(beads);
     check_same_transform(src, dst);
     check_same_transform(src, bead);
+    const Bounds bounds(removed, base, src);
+    Bounds::Access lim = bounds.access();
     const int a = int(axis);
     require(a >= 0 && a < 3 && polyline.size() % 3 == 0 && polyline.size() >= 6, "bead path");
     require(width > 0 && height > 0, "bead size");
@@ -221,7 +268,7 @@ void deposit_bead(Grid &partial, const Grid &part, Grid &beads, GridAxis axis, d
             else bead_acc.setValueOff(ijk, -bg);
             // The partial part there: the part where built (below the front, or in a bead).
             const float built = std::min(float(double(ijk[a]) * h - front), nd);
-            const float v = std::min(std::max(part_acc.getValue(ijk), built), bg);
+            const float v = std::min(lim.apply(std::max(part_acc.getValue(ijk), built), ijk), bg);
             if (std::abs(v) < bg) out.setValueOn(ijk, v);
             else out.setValueOff(ijk, v < 0 ? -bg : bg);
         }

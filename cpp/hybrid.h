@@ -15,9 +15,10 @@ size_t tile_count(const Grid &g);
 void export_tiles(const Grid &g, rust::Slice<Tile> out);
 Measure measure(const Grid &g);
 std::unique_ptr<Grid> empty_like(const Grid &g);
-void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, GridAxis axis,
-                    double from, double to);
-void deposit_bead(Grid &partial, const Grid &part, Grid &beads, GridAxis axis, double front,
-                  rust::Slice<const double> polyline, double width, double height);
+void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, const Grid &removed, const Grid &base,
+                    GridAxis axis, double from, double to);
+void deposit_bead(Grid &partial, const Grid &part, Grid &beads, const Grid &removed, const Grid &base,
+                  GridAxis axis, double front, rust::Slice<const double> polyline, double width,
+                  double height);
 
 }  // namespace levelset_grid

@@ -1,7 +1,8 @@
 // Material removal: the volume a tool body sweeps along straight moves, taken from a level set
-// in place. The swept body's signed distance is evaluated analytically in the grid's band (a
+// in place (or added to one: a build state records what was removed). The swept body's signed distance is evaluated analytically in the grid's band (a
 // rounded cylinder swept along a segment is exact in closed form for moves across or along the
-// axis, and a convex 1-D minimum otherwise), then combined by CSG difference, max(φ, −tool).
+// axis, and a convex 1-D minimum otherwise), then combined by CSG difference, max(φ, −tool), or
+// union, min(φ, tool).
 #include "levelset-grid/cpp/grid_impl.h"
 #include "levelset-grid/src/ffi.rs.h"
 
@@ -126,8 +127,8 @@ inline double filled(float phi, double inv_h) {
 
 }  // namespace
 
-Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
-                     rust::Slice<const SweptMove> moves) {
+Removal sweep_tool(Grid &g, rust::Slice<const BodyPart> body_in,
+                   rust::Slice<const SweptMove> moves, SweepOp op, Clip clip) {
     const FloatGrid &src = G(g);
     check_transform(src);
     require(src.getGridClass() == openvdb::GRID_LEVEL_SET, "grid (not a level set)");
@@ -138,6 +139,10 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
                     p.offset >= 0 && p.core_radius + p.offset > 0 && std::isfinite(p.t0) &&
                     std::isfinite(p.t1) && p.t0 <= p.t1,
                 "tool body part");
+    const bool add = op == SweepOp::Add;
+    require(op == SweepOp::Add || op == SweepOp::Remove, "sweep operation");
+    const int ca = int(clip.axis);
+    require(ca >= 0 && ca < 3 && !std::isnan(clip.below), "clip");
     const double h = src.voxelSize()[0], inv_h = 1.0 / h;
     const float bg = src.background();
     const double band = double(bg);
@@ -146,6 +151,10 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
     std::vector<Sweep> sweeps;
     sweeps.reserve(moves.size());
     for (const SweptMove &m : moves) sweeps.push_back(make_sweep(m, body, band + h));
+    // The swept body of move i at x, cut off above the clip plane (both are 1-Lipschitz).
+    auto body_sd = [&](size_t i, const Vec3d &x) {
+        return std::max(swept_sd(sweeps[i], body, x), x[ca] - clip.below);
+    };
 
     // Candidate leaves (origin, move) from every move's box; bounded before anything is made.
     double positions = 0;
@@ -170,10 +179,10 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
                 for (int y = box.min()[1]; y <= box.max()[1]; y += 8)
                     for (int z = box.min()[2]; z <= box.max()[2]; z += 8) {
                         const Coord o(x, y, z);
-                        // Outside the part (an exterior tile): nothing to remove.
-                        if (!acc.probeConstLeaf(o) && acc.getValue(o) > 0) continue;
+                        // A tile outside (removing) or inside (adding): nothing changes.
+                        if (!acc.probeConstLeaf(o) && (acc.getValue(o) > 0) != add) continue;
                         const Vec3d c = (o.asVec3d() + Vec3d(3.5)) * h;
-                        if (swept_sd(sweeps[i], body, c) - leaf_reach >= band) continue;
+                        if (body_sd(i, c) - leaf_reach >= band) continue;
                         hits.emplace_back(o, i);
                     }
         }
@@ -214,7 +223,7 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
             const Vec3d c = (origin.asVec3d() + Vec3d(3.5)) * h;
             double centre = std::numeric_limits<double>::infinity();
             for (size_t k = job.first; k < job.last; ++k)
-                centre = std::min(centre, swept_sd(sweeps[hits[k].second], body, c));
+                centre = std::min(centre, body_sd(hits[k].second, c));
             const bool swallowed = centre + leaf_reach <= -band;
             double cut = 0.0;
             bool any = false;
@@ -222,20 +231,20 @@ Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body_in,
                 const float old = in[n];
                 float nv = old;
                 if (swallowed) {
-                    nv = bg;
-                } else if (old < bg) {
+                    nv = add ? -bg : bg;
+                } else if (add ? old > -bg : old < bg) {
                     const Vec3d x = (origin + Coord(n >> 6, (n >> 3) & 7, n & 7)).asVec3d() * h;
                     double tool = std::numeric_limits<double>::infinity();
                     for (size_t k = job.first; k < job.last && tool > -band; ++k)
-                        tool = std::min(tool, swept_sd(sweeps[hits[k].second], body, x));
-                    nv = std::max(old, float(-tool));
+                        tool = std::min(tool, body_sd(hits[k].second, x));
+                    nv = add ? std::min(old, float(tool)) : std::max(old, float(-tool));
                 }
                 const bool on = std::abs(nv) < bg;
                 nv = on ? nv : (nv < 0 ? -bg : bg);
                 any |= nv != old;
                 out[n] = nv;
                 masks[j].set(n, on);
-                cut += filled(old, inv_h) - filled(nv, inv_h);
+                cut += std::abs(filled(old, inv_h) - filled(nv, inv_h));
             }
             removed[j] = cut * h * h * h;
             changed[j] = any;

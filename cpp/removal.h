@@ -8,8 +8,10 @@ namespace levelset_grid {
 struct BodyPart;
 struct SweptMove;
 struct Removal;
+struct Clip;
+enum class SweepOp : uint8_t;
 
-Removal remove_swept(Grid &g, rust::Slice<const BodyPart> body,
-                     rust::Slice<const SweptMove> moves);
+Removal sweep_tool(Grid &g, rust::Slice<const BodyPart> body, rust::Slice<const SweptMove> moves,
+                   SweepOp op, Clip clip);
 
 }  // namespace levelset_grid

@@ -3,7 +3,10 @@
 use glam::DVec3;
 
 use crate::ffi::bridge;
-use crate::{Axis, Error, LevelSetGrid, PathLayer, PathSettings, Result, SurfacePath};
+use crate::removal::sweep;
+use crate::{
+    Axis, Cutter, Error, LevelSetGrid, PathLayer, PathSettings, Pose, Removal, Result, SurfacePath,
+};
 
 /// The part as an additive machine builds it: the voxels below the build front along `axis`
 /// are built ("a voxel is built when the additive machine traverses it"), and
@@ -31,6 +34,13 @@ pub struct BuildState {
     partial: LevelSetGrid,
     /// Deposited beads as a level set (negative inside a bead): the voxels they flagged built.
     beads: LevelSetGrid,
+    /// What tools removed below the front of their time, as a level set (negative inside):
+    /// later deposits leave it removed. Empty before any removal.
+    removed: LevelSetGrid,
+    /// Material there before any deposit (stock, a build plate), machined like the rest;
+    /// an empty grid when there is none.
+    base: LevelSetGrid,
+    has_base: bool,
     axis: Axis,
     front: f64,
     range: (f64, f64),
@@ -57,16 +67,144 @@ impl BuildState {
                 file: None,
                 reason: "the part grid holds no material to build".into(),
             })?;
-        let partial = LevelSetGrid::wrap(bridge::empty_like(part.raw()))?;
-        let beads = LevelSetGrid::wrap(bridge::empty_like(part.raw()))?;
+        let empty = || LevelSetGrid::wrap(bridge::empty_like(part.raw()));
         Ok(Self {
             part: part.try_clone()?,
-            partial,
-            beads,
+            partial: empty()?,
+            beads: empty()?,
+            removed: empty()?,
+            base: empty()?,
+            has_base: false,
             axis,
             front: f64::NEG_INFINITY,
             range,
         })
+    }
+
+    /// Nothing built yet of `part` on `base` (stock or a build plate: material from the start,
+    /// which removals machine like the deposits), building along +`axis`. The partial part is
+    /// the union of the base and the built part.
+    ///
+    /// ```
+    /// use levelset_grid::{Axis, BuildState, DVec3, LevelSetGrid};
+    /// let part = LevelSetGrid::cuboid(DVec3::new(-5.0, -5.0, 0.0), DVec3::splat(5.0), 0.2, 3.0)?;
+    /// let plate = LevelSetGrid::cuboid(DVec3::new(-10.0, -10.0, -3.0), DVec3::new(10.0, 10.0, 0.0), 0.2, 3.0)?;
+    /// let mut state = BuildState::on_base(&part, &plate, Axis::Z)?;
+    /// state.deposit_to(2.0)?;
+    /// let d = state.partial().sample(&[
+    ///     DVec3::new(8.0, 8.0, -1.0), // the plate
+    ///     DVec3::new(0.0, 0.0, 1.0),  // the part, built
+    ///     DVec3::new(0.0, 0.0, 3.0),  // the part, not yet built
+    /// ])?;
+    /// assert!(d[0] < 0.0 && d[1] < 0.0 && d[2] > 0.0);
+    /// let v = state.partial().measure()?.volume; // 1,200 + 200 mm³
+    /// assert!((v - 1400.0).abs() < 0.02 * 1400.0);
+    /// # Ok::<(), levelset_grid::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`new`](Self::new), and [`Error::InvalidParameter`] when the voxel sizes or
+    /// backgrounds differ.
+    pub fn on_base(part: &LevelSetGrid, base: &LevelSetGrid, axis: Axis) -> Result<Self> {
+        // Grids made at f32 precision (OpenVDB's primitives) differ in the last bits.
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs());
+        if !near(base.voxel_size(), part.voxel_size())
+            || !near(f64::from(base.background()), f64::from(part.background()))
+        {
+            return Err(Error::param(
+                "base",
+                format!(
+                    "voxel size {} and half width {} must equal the part's ({} and {})",
+                    base.voxel_size(),
+                    base.half_width(),
+                    part.voxel_size(),
+                    part.half_width()
+                ),
+            ));
+        }
+        let mut state = Self::new(part, axis)?;
+        state.base = base.try_clone()?;
+        state.partial = base.try_clone()?;
+        state.has_base = true;
+        Ok(state)
+    }
+
+    /// The base the part is built on, if any (as machined so far).
+    pub fn base(&self) -> Option<&LevelSetGrid> {
+        self.has_base.then_some(&self.base)
+    }
+
+    /// The partial part rebuilt from the base, the beads and the removals up to the front:
+    /// the state after a failed update.
+    fn rebuild(&mut self) -> Result<()> {
+        let mut partial = if self.has_base {
+            self.base.try_clone()?
+        } else {
+            LevelSetGrid::wrap(bridge::empty_like(self.part.raw()))?
+        };
+        if self.front.is_finite() {
+            bridge::deposit_layers(
+                partial.inner.pin_mut(),
+                self.part.raw(),
+                self.beads.raw(),
+                self.removed.raw(),
+                self.base.raw(),
+                self.grid_axis(),
+                f64::NEG_INFINITY,
+                self.front,
+            )
+            .map_err(Error::from_cxx)?;
+        }
+        self.partial = partial;
+        Ok(())
+    }
+
+    /// Removes what `cutter` sweeps along straight tip moves (see
+    /// [`LevelSetGrid::remove_swept`]) from the partial part and the base. What is removed
+    /// stays removed: later deposits build only above the front of this call.
+    ///
+    /// ```
+    /// use levelset_grid::{Axis, BuildState, Cutter, DVec3, LevelSetGrid, Pose};
+    /// let part = LevelSetGrid::cuboid(DVec3::splat(-10.0), DVec3::splat(10.0), 0.2, 3.0)?;
+    /// let mut state = BuildState::new(&part, Axis::Z)?;
+    /// state.deposit_to(0.0)?;
+    /// // A 4 mm flat end plunging 2 mm into the front at the centre, then more layers.
+    /// let flat: Cutter = "flat:4:20".parse()?;
+    /// let start = Pose::new(DVec3::new(0.0, 0.0, 5.0), DVec3::Z)?;
+    /// let cut = state.remove(&flat, &[(start, DVec3::new(0.0, 0.0, -2.0))])?;
+    /// assert!((cut.volume - std::f64::consts::PI * 8.0).abs() < 0.3);
+    /// state.deposit_to(10.0)?;
+    /// // The hole below the old front is still there; above it the part is built.
+    /// let d = state.partial().sample(&[DVec3::new(0.0, 0.0, -1.0), DVec3::new(0.0, 0.0, 1.0)])?;
+    /// assert!(d[0] > 0.0 && d[1] < 0.0);
+    /// # Ok::<(), levelset_grid::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`LevelSetGrid::remove_swept`]; on any error the state is as before the call.
+    pub fn remove(&mut self, cutter: &Cutter, moves: &[(Pose, DVec3)]) -> Result<Removal> {
+        let clip = Some((self.grid_axis(), self.front));
+        let removed = self.removed.try_clone()?;
+        sweep(&mut self.removed, cutter, moves, bridge::SweepOp::Add, clip)?;
+        let result = sweep(
+            &mut self.partial,
+            cutter,
+            moves,
+            bridge::SweepOp::Remove,
+            None,
+        )
+        .and_then(|r| {
+            if self.has_base {
+                sweep(&mut self.base, cutter, moves, bridge::SweepOp::Remove, None)?;
+            }
+            Ok(r)
+        });
+        if result.is_err() {
+            // Base sweeps fail before they write: restoring the record restores the state.
+            self.removed = removed;
+            self.rebuild()?;
+        }
+        result
     }
 
     /// Deposits whole layers up to `height` (world coordinate along the axis): every voxel of
@@ -90,24 +228,14 @@ impl BuildState {
             self.partial.inner.pin_mut(),
             self.part.raw(),
             self.beads.raw(),
+            self.removed.raw(),
+            self.base.raw(),
             axis,
             self.front,
             height,
         ) {
             // A deposit cut short leaves a half-updated grid: rebuild the old state.
-            let mut partial = LevelSetGrid::wrap(bridge::empty_like(self.part.raw()))?;
-            if self.front.is_finite() {
-                bridge::deposit_layers(
-                    partial.inner.pin_mut(),
-                    self.part.raw(),
-                    self.beads.raw(),
-                    axis,
-                    f64::NEG_INFINITY,
-                    self.front,
-                )
-                .map_err(Error::from_cxx)?;
-            }
-            self.partial = partial;
+            self.rebuild()?;
             return Err(Error::from_cxx(e));
         }
         self.front = height;
@@ -159,6 +287,8 @@ impl BuildState {
             self.partial.inner.pin_mut(),
             self.part.raw(),
             self.beads.inner.pin_mut(),
+            self.removed.raw(),
+            self.base.raw(),
             axis,
             self.front,
             flat,

@@ -105,7 +105,24 @@ pub(crate) mod bridge {
         axis: Point3,
     }
 
-    /// What a removal took: the volume (world units³) and the leaves whose values changed.
+    /// What a sweep of a tool does to a grid.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[repr(u8)]
+    enum SweepOp {
+        /// Takes the swept body away: max(φ, −d).
+        Remove = 0,
+        /// Adds it: min(φ, d).
+        Add = 1,
+    }
+
+    /// The part of a swept body below `below` along `axis` (+inf: all of it).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct Clip {
+        axis: GridAxis,
+        below: f64,
+    }
+
+    /// What a sweep changed: the volume (world units³) and the leaves whose values changed.
     #[derive(Debug, Clone, Copy, PartialEq, Default)]
     struct Removal {
         volume: f64,
@@ -214,23 +231,29 @@ pub(crate) mod bridge {
         /// A grid without voxels on the same transform and background.
         fn empty_like(g: &Grid) -> Result<UniquePtr<Grid>>;
         /// Makes `partial`, built up to `from` (-inf: nothing built), the part up to `to`
-        /// along `axis`: max(part, min(coordinate - to, beads)) from the old front's band to
-        /// the new one's.
+        /// along `axis`: min(base, max(part, min(coordinate - to, beads), -removed)) from the
+        /// old front's band to the new one's (empty `removed` and `base` grids bound nothing).
+        #[allow(clippy::too_many_arguments)]
         fn deposit_layers(
             partial: Pin<&mut Grid>,
             part: &Grid,
             beads: &Grid,
+            removed: &Grid,
+            base: &Grid,
             axis: GridAxis,
             from: f64,
             to: f64,
         ) -> Result<()>;
         /// Adds a bead along `polyline` (x, y, z triples; the bead's top) of `width` across
-        /// the axis and `height` along it to `beads`, and updates `partial` around it.
+        /// the axis and `height` along it to `beads`, and updates `partial` around it (bounded
+        /// by `removed` and `base` as in `deposit_layers`).
         #[allow(clippy::too_many_arguments)]
         fn deposit_bead(
             partial: Pin<&mut Grid>,
             part: &Grid,
             beads: Pin<&mut Grid>,
+            removed: &Grid,
+            base: &Grid,
             axis: GridAxis,
             front: f64,
             polyline: &[f64],
@@ -239,12 +262,14 @@ pub(crate) mod bridge {
         ) -> Result<()>;
 
         include!("levelset-grid/cpp/removal.h");
-        /// Takes the union of the bodies swept along `moves` from `g`: max(φ, −swept) in the
-        /// band, all values computed before any is written.
-        fn remove_swept(
+        /// Takes the union of the bodies swept along `moves` (clipped) from `g`, or adds it, in
+        /// the band; all values are computed before any is written.
+        fn sweep_tool(
             g: Pin<&mut Grid>,
             body: &[BodyPart],
             moves: &[SweptMove],
+            op: SweepOp,
+            clip: Clip,
         ) -> Result<Removal>;
     }
 }

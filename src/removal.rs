@@ -49,49 +49,68 @@ impl LevelSetGrid {
     /// the move) and for more than 2³² moves; [`Error::OutOfMemory`] when the moves' boxes
     /// span more than 2²⁶ leaves. On any error the grid's values are as before the call.
     pub fn remove_swept(&mut self, cutter: &Cutter, moves: &[(Pose, DVec3)]) -> Result<Removal> {
-        if u32::try_from(moves.len()).is_err() {
-            return Err(Error::param("moves", "more than 2^32 moves in one call"));
-        }
-        if let Some(i) = moves
-            .iter()
-            .position(|(p, q)| !q.is_finite() || (*q - p.tip).length() == 0.0)
-        {
-            return Err(Error::param(
-                "move",
-                format!("move {i} has zero length or a non-finite end"),
-            ));
-        }
-        let body: Vec<bridge::BodyPart> = cutter
-            .body()
-            .iter()
-            .map(|c| bridge::BodyPart {
-                core_radius: c.core_radius,
-                t0: c.t0,
-                t1: c.t1,
-                offset: c.offset,
-            })
-            .collect();
-        let sweeps: Vec<bridge::SweptMove> = moves
-            .iter()
-            .map(|(p, q)| bridge::SweptMove {
-                start: point(p.tip),
-                end: point(*q),
-                axis: point(p.axis),
-            })
-            .collect();
-        if sweeps.is_empty() {
-            return Ok(Removal {
-                volume: 0.0,
-                moves: 0,
-                leaves_changed: 0,
-            });
-        }
-        let r =
-            bridge::remove_swept(self.inner.pin_mut(), &body, &sweeps).map_err(Error::from_cxx)?;
-        Ok(Removal {
-            volume: r.volume,
-            moves: moves.len(),
-            leaves_changed: r.leaves,
-        })
+        sweep(self, cutter, moves, bridge::SweepOp::Remove, None)
     }
+}
+
+/// Sweeps `cutter` along `moves` through `grid`: removes or adds the swept bodies, only their
+/// parts below `clip` (axis, coordinate) when given.
+pub(crate) fn sweep(
+    grid: &mut LevelSetGrid,
+    cutter: &Cutter,
+    moves: &[(Pose, DVec3)],
+    op: bridge::SweepOp,
+    clip: Option<(bridge::GridAxis, f64)>,
+) -> Result<Removal> {
+    if u32::try_from(moves.len()).is_err() {
+        return Err(Error::param("moves", "more than 2^32 moves in one call"));
+    }
+    if let Some(i) = moves
+        .iter()
+        .position(|(p, q)| !q.is_finite() || (*q - p.tip).length() == 0.0)
+    {
+        return Err(Error::param(
+            "move",
+            format!("move {i} has zero length or a non-finite end"),
+        ));
+    }
+    if moves.is_empty() {
+        return Ok(Removal {
+            volume: 0.0,
+            moves: 0,
+            leaves_changed: 0,
+        });
+    }
+    let body: Vec<bridge::BodyPart> = cutter
+        .body()
+        .iter()
+        .map(|c| bridge::BodyPart {
+            core_radius: c.core_radius,
+            t0: c.t0,
+            t1: c.t1,
+            offset: c.offset,
+        })
+        .collect();
+    let sweeps: Vec<bridge::SweptMove> = moves
+        .iter()
+        .map(|(p, q)| bridge::SweptMove {
+            start: point(p.tip),
+            end: point(*q),
+            axis: point(p.axis),
+        })
+        .collect();
+    let (axis, below) = clip.unwrap_or((bridge::GridAxis::Z, f64::INFINITY));
+    let r = bridge::sweep_tool(
+        grid.inner.pin_mut(),
+        &body,
+        &sweeps,
+        op,
+        bridge::Clip { axis, below },
+    )
+    .map_err(Error::from_cxx)?;
+    Ok(Removal {
+        volume: r.volume,
+        moves: moves.len(),
+        leaves_changed: r.leaves,
+    })
 }

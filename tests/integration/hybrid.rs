@@ -228,3 +228,60 @@ fn moves_are_checked_and_zero_length_moves_refused() {
     assert!(!v[1].collides);
     assert!(model.check_moves(&t, &[(start, start.tip)], &s).is_err());
 }
+
+#[test]
+fn removals_stay_removed_through_later_deposits_and_machine_the_base_too() {
+    let r = 5.0;
+    let part = LevelSetGrid::sphere(DVec3::ZERO, r, 0.1, 3.0).unwrap();
+    let whole = part.measure().unwrap().volume;
+    let plate = LevelSetGrid::cuboid(
+        DVec3::new(-12.0, -12.0, -7.0),
+        DVec3::new(12.0, 12.0, -4.0),
+        0.1,
+        3.0,
+    )
+    .unwrap();
+    let plate_volume = plate.measure().unwrap().volume;
+    let mut state = BuildState::on_base(&part, &plate, Axis::Z).unwrap();
+    state.deposit_to(0.0).unwrap();
+    let flat: levelset_grid::Cutter = "flat:4:20".parse().unwrap();
+    // A plunge 2 mm below the front at the centre: a hole of π·2²·2.
+    let hole = std::f64::consts::PI * 8.0;
+    let plunge = Pose::new(DVec3::new(0.0, 0.0, 6.0), DVec3::Z).unwrap();
+    let cut = state
+        .remove(&flat, &[(plunge, DVec3::new(0.0, 0.0, -2.0))])
+        .unwrap();
+    assert!((cut.volume - hole).abs() < 0.01 * hole, "{}", cut.volume);
+    // A cut in the air above the front removes nothing, now or later.
+    let air = Pose::new(DVec3::new(-2.0, 0.0, 1.0), DVec3::Z).unwrap();
+    let none = state
+        .remove(&flat, &[(air, DVec3::new(2.0, 0.0, 1.0))])
+        .unwrap();
+    assert_eq!(none.volume, 0.0);
+    // A groove across the plate clear of the part: 1 mm deep, 4 mm wide, 24 mm long.
+    let groove = Pose::new(DVec3::new(-14.0, 9.0, -5.0), DVec3::Z).unwrap();
+    let cut = state
+        .remove(&flat, &[(groove, DVec3::new(14.0, 9.0, -5.0))])
+        .unwrap();
+    assert!((cut.volume - 96.0).abs() < 0.02 * 96.0, "{}", cut.volume);
+    state.deposit_to(r + 1.0).unwrap();
+    let d = state
+        .partial()
+        .sample(&[
+            DVec3::new(0.0, 0.0, -1.0), // in the hole
+            DVec3::new(0.0, 0.0, 1.0),  // built after the plunge
+            DVec3::new(-2.0, 0.0, 1.5), // where the air cut went
+            DVec3::new(0.0, 9.0, -4.5), // in the groove
+        ])
+        .unwrap();
+    assert!(
+        d[0] > 0.0 && d[1] < 0.0 && d[2] < 0.0 && d[3] > 0.0,
+        "{d:?}"
+    );
+    let v = state.partial().measure().unwrap().volume;
+    // The sphere dips 1 mm into the plate: that cap is counted once.
+    let cap = std::f64::consts::PI * (3.0 * r - 1.0) / 3.0;
+    let exact = whole + plate_volume - cap - hole - 96.0;
+    assert!((v - exact).abs() < 0.01 * exact, "{v} vs {exact}");
+    assert!(state.base().is_some());
+}
