@@ -15,6 +15,7 @@
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetSphere.h>
 #include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tools/Prune.h>
 #include <openvdb/util/NullInterrupter.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -1262,6 +1263,24 @@ std::unique_ptr<Grid> widen_level_set(const Grid &g, int32_t dilation, double ha
     openvdb::tools::changeLevelSetBackground(out->tree(), bg);
     out->setName(src.getName());
     return wrap(out);
+}
+
+void shift_level_set(Grid &g, double distance, double half_width) {
+    FloatGrid &grid = modify(g);
+    const float bg = float(half_width * grid.voxelSize()[0]);
+    require(std::isfinite(distance) && bg > 0, "level set shift");
+    const float d = float(distance);
+    // φ − d is the distance to the offset surface (exact where φ is); values past the new band
+    // become inactive ±bg, and uniform nodes tiles.
+    for (auto it = grid.tree().beginValueAll(); it; ++it) {
+        const float v = std::clamp(*it - d, -bg, bg);
+        const bool on = std::abs(v) < bg;
+        it.setValue(v);
+        if (it.isVoxelValue()) it.setActiveState(on);
+        else if (!on) it.setActiveState(false);
+    }
+    openvdb::tools::changeLevelSetBackground(grid.tree(), bg);
+    openvdb::tools::pruneLevelSet(grid.tree());
 }
 
 }  // namespace levelset_grid

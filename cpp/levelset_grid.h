@@ -119,5 +119,6 @@ std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name);
 // Surface pathing: the narrow band widened by `dilation` voxels each side (tools::dilateSdf,
 // fast sweeping from the existing band), background set to half_width * h.
 std::unique_ptr<Grid> widen_level_set(const Grid &g, int32_t dilation, double half_width);
+void shift_level_set(Grid &g, double distance, double half_width);
 
 }  // namespace levelset_grid

@@ -219,6 +219,9 @@ pub(crate) mod bridge {
         fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
 
         fn widen_level_set(g: &Grid, dilation: i32, half_width: f64) -> Result<UniquePtr<Grid>>;
+        /// Moves the zero surface `distance` outward (φ − distance), in place, and narrows the
+        /// band to `half_width` voxels.
+        fn shift_level_set(g: Pin<&mut Grid>, distance: f64, half_width: f64) -> Result<()>;
 
         include!("levelset-grid/cpp/hybrid.h");
         /// Every leaf's origin and 512 values (x-major: 64x + 8y + z), in the tree's order.

@@ -148,6 +148,7 @@ pub mod reference;
 mod removal;
 mod section;
 mod slice;
+mod stock;
 mod vdb;
 
 pub use build_state::BuildState;
@@ -174,6 +175,7 @@ pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_W
 pub use removal::Removal;
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
+pub use stock::StockShape;
 
 /// The README's examples, compiled as doctests so that they stay true (one needs `geo`).
 #[cfg(all(doctest, feature = "geo"))]

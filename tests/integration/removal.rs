@@ -177,3 +177,63 @@ fn bad_moves_are_refused_and_leave_the_grid_untouched() {
     assert_eq!((r.volume, r.leaves_changed), (0.0, 0));
     assert!(g.identical(&reference));
 }
+
+#[test]
+fn stocks_contain_their_part_and_offsets_move_the_surface_by_the_distance() {
+    let part = LevelSetGrid::sphere(DVec3::new(1.0, 2.0, 3.0), 6.0, H, 3.0).unwrap();
+    let boxed = LevelSetGrid::stock(&part, levelset_grid::StockShape::Box, 2.0).unwrap();
+    close(
+        boxed.measure().unwrap().volume,
+        16f64.powi(3),
+        0.01,
+        "box stock",
+    );
+    assert_eq!(boxed.uncovered_volume(&part).unwrap(), 0.0);
+    for axis in [
+        levelset_grid::Axis::X,
+        levelset_grid::Axis::Y,
+        levelset_grid::Axis::Z,
+    ] {
+        let cyl =
+            LevelSetGrid::stock(&part, levelset_grid::StockShape::Cylinder(axis), 1.0).unwrap();
+        assert_eq!(cyl.uncovered_volume(&part).unwrap(), 0.0, "{axis:?}");
+        let r = 6.0 * 2f64.sqrt() + 1.0;
+        close(
+            cyl.measure().unwrap().volume,
+            PI * r * r * 14.0,
+            0.01,
+            "cylinder stock",
+        );
+    }
+    // A stock too small for the part: what sticks out is reported.
+    let small =
+        LevelSetGrid::cuboid(DVec3::splat(-10.0), DVec3::new(10.0, 10.0, 3.0), H, 3.0).unwrap();
+    let cap = PI * 36.0 * (18.0 - 6.0) / 3.0; // the upper half
+    close(
+        small.uncovered_volume(&part).unwrap(),
+        cap,
+        0.02,
+        "uncovered half",
+    );
+    // Offsets of a sphere are spheres; of a box, a box with rounded edges (Steiner).
+    for d in [-1.5, -0.5, 0.5, 2.0] {
+        let r: f64 = 6.0 + d;
+        close(
+            part.offset(d).unwrap().measure().unwrap().volume,
+            4.0 / 3.0 * PI * r.powi(3),
+            0.01,
+            "sphere offset",
+        );
+    }
+    let cube = stock();
+    let d: f64 = 1.0;
+    let steiner =
+        40f64.powi(3) + 6.0 * 1600.0 * d + 3.0 * PI * 40.0 * d * d + 4.0 / 3.0 * PI * d.powi(3);
+    close(
+        cube.offset(d).unwrap().measure().unwrap().volume,
+        steiner,
+        0.01,
+        "box offset",
+    );
+    assert!(part.offset(f64::NAN).is_err() && part.offset(100.0).is_err());
+}

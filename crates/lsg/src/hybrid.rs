@@ -10,6 +10,7 @@ use glam::{DVec2, DVec3};
 use levelset_grid::levelset_cam::{AvoidSettings, CheckSettings, Part};
 use levelset_grid::{
     Axis, BuildState, CollisionModel, CollisionSettings, Cutter, CuttingTool, LevelSetGrid, Pose,
+    StockShape,
 };
 
 use crate::{bar, kind, lib, load, read_mesh, BuildArgs, CliResult, Kind};
@@ -138,6 +139,11 @@ pub struct RemoveArgs {
     /// Moves: CSV with header `x0,y0,z0,x1,y1,z1` (straight tip moves, axis +z).
     #[arg(long, value_name = "MOVES.csv")]
     moves: PathBuf,
+    /// Machines a stock around the model instead of the model: `box:MARGIN`,
+    /// `cylinder:MARGIN[:AXIS]` (mm; axis z by default), or a mesh or .vdb file. Warns when the
+    /// stock does not contain the model.
+    #[arg(long, value_name = "STOCK")]
+    stock: Option<String>,
     /// Writes the machined grid as a .vdb.
     #[arg(short = 'o', long = "out", value_name = "OUT.vdb")]
     out: Option<PathBuf>,
@@ -454,6 +460,16 @@ pub fn cmd_remove(a: &RemoveArgs) -> CliResult<()> {
         })
         .collect::<CliResult<Vec<_>>>()?;
     let mut m = load(&a.model, &a.build)?;
+    if let Some(spec) = &a.stock {
+        let stock = stock(spec, &m.grid, &a.build)?;
+        let uncovered = stock.uncovered_volume(&m.grid).map_err(lib)?;
+        if uncovered > 0.0 {
+            eprintln!(
+                "lsg: warning: the stock does not contain the model: {uncovered:.3} mm3 of it lie outside"
+            );
+        }
+        m.grid = stock;
+    }
     let before = m.grid.measure().map_err(lib)?.volume;
     // Batches of moves are one sweep each (cheaper than move by move); a long file is cut into
     // about a hundred of them for the progress bar.
@@ -487,6 +503,35 @@ pub fn cmd_remove(a: &RemoveArgs) -> CliResult<()> {
         m.grid.write_vdb(out).map_err(lib)?;
     }
     Ok(())
+}
+
+/// The stock of `lsg remove --stock`: a shape around the part, or a model of its own.
+fn stock(spec: &str, part: &LevelSetGrid, build: &BuildArgs) -> CliResult<LevelSetGrid> {
+    let parts: Vec<&str> = spec.split(':').collect();
+    let margin = |s: &str| {
+        s.parse::<f64>()
+            .ok()
+            .filter(|m| m.is_finite() && *m >= 0.0)
+            .ok_or_else(|| format!("--stock {spec}: the margin `{s}` is not a number >= 0"))
+    };
+    let shape = match parts.as_slice() {
+        ["box", m] => Some((StockShape::Box, margin(m)?)),
+        ["cylinder", m] => Some((StockShape::Cylinder(Axis::Z), margin(m)?)),
+        ["cylinder", m, axis] => Some((
+            StockShape::Cylinder(
+                crate::parse_axis(axis).map_err(|e| format!("--stock {spec}: {e}"))?,
+            ),
+            margin(m)?,
+        )),
+        _ => None,
+    };
+    match shape {
+        Some((shape, margin)) => LevelSetGrid::stock(part, shape, margin).map_err(lib),
+        None if Path::new(spec).exists() => Ok(load(Path::new(spec), build)?.grid),
+        None => Err(format!(
+            "--stock {spec}: expected box:MARGIN, cylinder:MARGIN[:AXIS] or an existing mesh or .vdb file"
+        )),
+    }
 }
 
 /// `lsg info --format json`: one object with the grid's figures and measures.

@@ -614,6 +614,26 @@ fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
     let info: Value = serde_json::from_slice(&info.stdout).unwrap();
     let whole = std::f64::consts::PI * 25.0 * 10.0;
     assert!(info["volume_mm3"].as_f64().unwrap() < whole - 0.9 * exact);
+    // On a box stock 1 mm around the cylinder (top at z = 11, as far as the grid's surface
+    // extent resolves it: within a fifth of a voxel) the hole is 3 mm deep.
+    let out = lsg_ok(&[
+        "remove",
+        s,
+        "--tool",
+        "flat:4:20",
+        "--moves",
+        m,
+        "--stock",
+        "box:1",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: f64 = text
+        .split_whitespace()
+        .nth(2)
+        .and_then(|t| t.parse().ok())
+        .unwrap();
+    assert!((v - 1.5 * exact).abs() < 0.02 * 1.5 * exact, "{text}");
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
     // Bad moves: one line naming the file's line, nothing written.
     let bad = dir.join("bad.vdb");
     for body in [
