@@ -133,6 +133,7 @@
 #![deny(missing_docs)]
 
 mod build_state;
+mod cell;
 mod collision;
 mod distance;
 mod error;
@@ -152,6 +153,7 @@ mod stock;
 mod vdb;
 
 pub use build_state::BuildState;
+pub use cell::{CellReport, CellRound, CellSettings, HybridCell, StageTimes};
 pub use collision::{CollisionModel, CollisionSettings, COLLISION_MARGIN};
 pub use distance::DistanceVolume;
 pub use error::{Error, Result};

@@ -108,7 +108,22 @@ impl LevelSetGrid {
     /// z = 0, centred on the z axis. The holes are meshed cylinders, so building the part also
     /// exercises the mesh route.
     pub fn demo_part(h: f64) -> Result<Self> {
-        let w = f64::from(crate::grid::DEFAULT_HALF_WIDTH);
+        Self::demo_part_with_band(h, f64::from(crate::grid::DEFAULT_HALF_WIDTH))
+    }
+
+    /// The [demo part](Self::demo_part) with a half width of `w` voxels (e.g. wide enough for
+    /// a [`CollisionModel`](crate::CollisionModel)'s tool).
+    ///
+    /// # Errors
+    /// As [`demo_part`](Self::demo_part), and [`Error::InvalidParameter`] for a half width
+    /// below 1.
+    pub fn demo_part_with_band(h: f64, w: f64) -> Result<Self> {
+        if !(w.is_finite() && w >= 1.0) {
+            return Err(Error::param(
+                "half width",
+                format!("must be at least 1 voxel, got {w}"),
+            ));
+        }
         let mut part = Self::cuboid(
             DVec3::new(-30.0, -20.0, 0.0),
             DVec3::new(30.0, 20.0, 8.0),
@@ -123,7 +138,7 @@ impl LevelSetGrid {
             w,
         )?;
         part = part.union(&dome.intersection(&above)?)?;
-        let settings = crate::BuildSettings::new(h);
+        let settings = crate::BuildSettings::new(h).half_width(w as f32);
         for (x, y) in [(-20.0, -10.0), (20.0, -10.0), (-20.0, 10.0), (20.0, 10.0)] {
             let mesh = crate::TriangleMesh::cylinder(glam::Vec3::new(x, y, -2.0), 4.0, 12.0, 96)?;
             part = part.difference(&Self::from_mesh(&mesh, &settings)?)?;

@@ -1,0 +1,289 @@
+//! A hybrid cell: deposit layer by layer, finish the built surfaces every few layers, and go
+//! on depositing on the machined part.
+
+use std::time::{Duration, Instant};
+
+use glam::DVec3;
+use levelset_cam::{AvoidSettings, CheckSettings, CutterShape};
+
+use crate::{
+    Axis, BuildState, CollisionModel, CuttingTool, Error, LayerPlan, LevelSetGrid, PathSettings,
+    Pose, Result, Tool,
+};
+
+/// How a [`HybridCell`] builds and finishes a part (world units: mm).
+#[derive(Debug, Clone)]
+pub struct CellSettings {
+    /// Deposited layer height.
+    pub layer_height: f64,
+    /// Layers deposited between two finishing rounds.
+    pub finish_every: usize,
+    /// Material deposited beyond the design surface, for the finishing passes to remove.
+    pub allowance: f64,
+    /// The finishing tool (a ball end; the holder is collision-checked).
+    pub tool: CuttingTool,
+    /// Spacing of the finishing passes: x-sections across the part (tops, slopes) and
+    /// z-sections up the walls.
+    pub stepover: f64,
+    /// Clearance above the drop height where a planned pass would collide.
+    pub clearance: f64,
+    /// The collision checks' settings.
+    pub check: CheckSettings,
+}
+
+impl CellSettings {
+    /// 0.3 mm layers, finishing every 10 layers with 0.5 mm stepover and 0.02 mm clearance,
+    /// 0.4 mm allowance, with `tool`.
+    pub fn new(tool: CuttingTool) -> Self {
+        Self {
+            layer_height: 0.3,
+            finish_every: 10,
+            allowance: 0.4,
+            tool,
+            stepover: 0.5,
+            clearance: 0.02,
+            check: CheckSettings::default(),
+        }
+    }
+}
+
+/// One finishing round of a [`HybridCell`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellRound {
+    /// The build front when it ran, world units along z.
+    pub front: f64,
+    /// Finishing paths planned on the built surfaces.
+    pub paths: usize,
+    /// Straight tool moves swept after avoidance.
+    pub moves: usize,
+    /// Planned moves that collided (tool or holder against the design part) and were lifted.
+    pub colliding_moves: usize,
+    /// Moves replaced by a retract to the safe height.
+    pub retracts: usize,
+    /// Volume the round removed, mm³.
+    pub removed: f64,
+    /// The workpiece's volume after the round, mm³.
+    pub volume: f64,
+}
+
+/// Wall-clock time per stage of a cell run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Deposits (the workpiece and the design's built part).
+    pub deposit: Duration,
+    /// Finishing paths on the built surfaces.
+    pub paths: Duration,
+    /// Collision checks and avoidance of the planned passes.
+    pub avoid: Duration,
+    /// Material removal along the avoided passes.
+    pub remove: Duration,
+}
+
+/// What a cell run made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellReport {
+    /// Every finishing round, in order.
+    pub rounds: Vec<CellRound>,
+    /// Time per stage.
+    pub times: StageTimes,
+    /// The design's volume, mm³.
+    pub design_volume: f64,
+    /// The deposited blank's volume (design plus allowance), mm³.
+    pub blank_volume: f64,
+    /// The finished workpiece's volume, mm³.
+    pub final_volume: f64,
+}
+
+/// A hybrid cell on one part: the blank (the design grown by the allowance) is deposited layer
+/// by layer along +z on its bottom face; every [`CellSettings::finish_every`] layers, the
+/// design's surfaces built so far are finished with a ball end (surface paths on the design's
+/// partial part, tool tips offset by the ball's radius along the normals, checked with tool and
+/// holder against the design and avoided), and what the passes sweep is removed from the
+/// workpiece, on which depositing goes on.
+#[derive(Debug)]
+pub struct HybridCell {
+    settings: CellSettings,
+    workpiece: BuildState,
+    design: BuildState,
+    top: f64,
+}
+
+impl HybridCell {
+    /// A cell for `design` (a level set, mm) with nothing built.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a cutter that is not a ball end, or a layer height,
+    /// stepover, allowance or clearance that is not finite and positive, or no finishing
+    /// interval; the errors of [`LevelSetGrid::offset`] and [`BuildState::new`].
+    pub fn new(design: &LevelSetGrid, settings: CellSettings) -> Result<Self> {
+        if settings.tool.cutter.shape != CutterShape::Ball {
+            return Err(Error::param(
+                "cell tool",
+                "the finishing passes offset ball-end tips along the normals: use ball:D[:L]",
+            ));
+        }
+        for (name, v) in [
+            ("layer height", settings.layer_height),
+            ("stepover", settings.stepover),
+            ("allowance", settings.allowance),
+            ("clearance", settings.clearance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::param(
+                    name,
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        if settings.finish_every == 0 {
+            return Err(Error::param("finish every", "must be at least one layer"));
+        }
+        let (bottom, top) = design
+            .surface_extent(Axis::Z)?
+            .ok_or_else(|| Error::param("design", "the design grid has no surface"))?;
+        // The blank sits on the build plate: no allowance below the design's bottom face.
+        let grown = design.offset(settings.allowance)?;
+        let (lo, hi) = grown
+            .world_bbox()
+            .ok_or_else(|| Error::param("design", "the design grid is empty"))?;
+        let above = LevelSetGrid::cuboid(
+            DVec3::new(lo.x - 1.0, lo.y - 1.0, bottom),
+            hi + 1.0,
+            design.voxel_size(),
+            design.half_width(),
+        )?;
+        let blank = grown.intersection(&above)?;
+        Ok(Self {
+            workpiece: BuildState::new(&blank, Axis::Z)?,
+            design: BuildState::new(design, Axis::Z)?,
+            top: top + settings.allowance,
+            settings,
+        })
+    }
+
+    /// The workpiece: the blank as deposited and machined so far.
+    pub fn workpiece(&self) -> &BuildState {
+        &self.workpiece
+    }
+
+    /// Runs the cell to the top. `model` answers the collision checks against the design
+    /// (its bands must reach the tool, see [`CollisionModel::require_reach`]); `on_round` sees
+    /// each finishing round and the workpiece after it.
+    ///
+    /// # Errors
+    /// The errors of the deposits, paths, checks and removals.
+    pub fn run(
+        &mut self,
+        model: &CollisionModel,
+        mut on_round: impl FnMut(&CellRound, &BuildState),
+    ) -> Result<CellReport> {
+        model.require_reach(&self.settings.tool)?;
+        let mut times = StageTimes::default();
+        let mut rounds = Vec::new();
+        let mut finished = f64::NEG_INFINITY;
+        let mut layers = 0;
+        while self.workpiece.front() < self.top {
+            let t = Instant::now();
+            self.workpiece.deposit_layer(self.settings.layer_height)?;
+            times.deposit += t.elapsed();
+            layers += 1;
+            let done = self.workpiece.front() >= self.top;
+            if layers % self.settings.finish_every == 0 || done {
+                let round = self.finish(model, finished, &mut times)?;
+                finished = round.front;
+                on_round(&round, &self.workpiece);
+                rounds.push(round);
+            }
+        }
+        Ok(CellReport {
+            rounds,
+            times,
+            design_volume: self.design.part().measure()?.volume,
+            blank_volume: self.workpiece.part().measure()?.volume,
+            final_volume: self.workpiece.partial().measure()?.volume,
+        })
+    }
+
+    /// One finishing round on what is built since `finished` (the previous round's front).
+    fn finish(
+        &mut self,
+        model: &CollisionModel,
+        finished: f64,
+        times: &mut StageTimes,
+    ) -> Result<CellRound> {
+        let s = &self.settings;
+        let r = s.tool.cutter.radius();
+        let front = self.workpiece.front();
+        let t = Instant::now();
+        self.design.deposit_to(front)?;
+        times.deposit += t.elapsed();
+
+        let t = Instant::now();
+        let reachable = Tool::new(DVec3::Z, 91.0)?;
+        // Walls: z-sections through the new layers; tops and slopes: x-sections, kept where
+        // they are new (within the ball's radius below the last round's front).
+        let mut walls = PathSettings::new(Axis::Z, LayerPlan::LayerHeight(s.stepover), reachable);
+        walls.from = finished.is_finite().then_some(finished);
+        walls.to = Some(front);
+        let mut across = PathSettings::new(Axis::X, LayerPlan::LayerHeight(s.stepover), reachable);
+        for p in [&mut walls, &mut across] {
+            p.simplify = Some(0.005);
+        }
+        let mut planned: Vec<Vec<DVec3>> = Vec::new();
+        for (settings, min_z) in [(&walls, f64::NEG_INFINITY), (&across, finished - r)] {
+            for layer in self.design.surface_paths(settings, None)? {
+                for path in layer.paths {
+                    let mut run = Vec::new();
+                    let mut points: Vec<(DVec3, DVec3)> =
+                        path.points.into_iter().zip(path.normals).collect();
+                    if path.closed {
+                        points.extend(points.first().copied());
+                    }
+                    for (p, n) in points {
+                        if p.z >= min_z {
+                            run.push(p + r * (n - DVec3::Z));
+                        } else if run.len() > 1 {
+                            planned.push(std::mem::take(&mut run));
+                        } else {
+                            run.clear();
+                        }
+                    }
+                    if run.len() > 1 {
+                        planned.push(run);
+                    }
+                }
+            }
+        }
+        times.paths += t.elapsed();
+
+        let t = Instant::now();
+        let safe = self.top + s.tool.length() + 5.0;
+        let avoid = AvoidSettings::new(s.clearance, safe);
+        let mut moves = Vec::new();
+        let (mut colliding, mut retracts) = (0, 0);
+        for path in &planned {
+            let out = model.avoid(&s.tool, path, DVec3::Z, &s.check, &avoid)?;
+            colliding += out.colliding_moves;
+            retracts += out.retracts;
+            for w in out.points.windows(2) {
+                if w[0] != w[1] {
+                    moves.push((Pose::new(w[0], DVec3::Z)?, w[1]));
+                }
+            }
+        }
+        times.avoid += t.elapsed();
+
+        let t = Instant::now();
+        let removed = self.workpiece.remove(&s.tool.cutter, &moves)?.volume;
+        times.remove += t.elapsed();
+        Ok(CellRound {
+            front,
+            paths: planned.len(),
+            moves: moves.len(),
+            colliding_moves: colliding,
+            retracts,
+            removed,
+            volume: self.workpiece.partial().measure()?.volume,
+        })
+    }
+}
