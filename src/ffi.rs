@@ -79,6 +79,20 @@ pub(crate) mod bridge {
         volume: f64,
     }
 
+    /// A vertex of a mesh made from a grid, world units.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct MeshPoint {
+        x: f32,
+        y: f32,
+        z: f32,
+    }
+
+    /// A triangle's three vertex indices, counter-clockwise seen from outside.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    struct MeshTriangle {
+        v: [u32; 3],
+    }
+
     /// A grid axis.
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
     #[repr(u8)]
@@ -204,6 +218,16 @@ pub(crate) mod bridge {
             width: f64,
             height: f64,
         ) -> Result<()>;
+
+        include!("levelset-grid/cpp/surface_mesh.h");
+        /// A triangle mesh of a grid's iso surface, owned through a private implementation.
+        type SurfaceMesh;
+        /// The surface at `isovalue` (world units) by volumeToMesh with `adaptivity` in
+        /// [0, 1]; quads split into triangles, all counter-clockwise seen from outside.
+        fn surface_mesh(g: &Grid, isovalue: f64, adaptivity: f64)
+            -> Result<UniquePtr<SurfaceMesh>>;
+        fn mesh_points(m: &SurfaceMesh) -> &[MeshPoint];
+        fn mesh_triangles(m: &SurfaceMesh) -> &[MeshTriangle];
     }
 }
 

@@ -147,6 +147,7 @@ mod primitives;
 pub mod reference;
 mod section;
 mod slice;
+mod surface_mesh;
 mod vdb;
 
 pub use build_state::BuildState;
@@ -172,6 +173,7 @@ pub use mesh::{TriangleMesh, WELD_TOLERANCE};
 pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_WIDTH};
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
+pub use surface_mesh::MeshSettings;
 
 /// The README's examples, compiled as doctests so that they stay true (one needs `geo`).
 #[cfg(all(doctest, feature = "geo"))]

@@ -1,11 +1,12 @@
-//! Triangle meshes: STL (binary and ASCII) and OBJ input, vertex welding, validation.
+//! Triangle meshes: STL (binary and ASCII) and OBJ input and output, vertex welding,
+//! validation, volume.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::io::{BufRead, Read};
+use std::io::{BufRead, BufWriter, Read, Write};
 use std::path::Path;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use crate::{Error, Result};
 
@@ -51,6 +52,23 @@ impl TriangleMesh {
         triangles: Vec<[u32; 3]>,
         source: Option<&str>,
     ) -> Result<Self> {
+        Self::validated(&vertices, &triangles, source)?;
+        Self::welded(&vertices, &triangles).with_area(source)
+    }
+
+    /// A mesher's output: validated and welded as by [`TriangleMesh::new`], then without the
+    /// triangles that welding collapsed (two corners in one vertex). Such a triangle has no
+    /// area, and its two remaining edges are shared by the neighbours on either side, so
+    /// dropping it keeps a closed mesh closed.
+    pub(crate) fn welded_surface(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<Self> {
+        Self::validated(&vertices, &triangles, None)?;
+        let mut mesh = Self::welded(&vertices, &triangles);
+        mesh.triangles
+            .retain(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0]);
+        mesh.with_area(None)
+    }
+
+    fn validated(vertices: &[Vec3], triangles: &[[u32; 3]], source: Option<&str>) -> Result<()> {
         let invalid = |reason: String| Error::InvalidMesh {
             file: source.map(str::to_string),
             reason,
@@ -75,15 +93,22 @@ impl TriangleMesh {
                 tri.iter().max().unwrap_or(&0)
             )));
         }
-        let mesh = Self::welded(&vertices, &triangles);
-        if mesh.surface_area() <= 0.0 || !mesh.triangles.iter().any(|t| mesh.triangle_area(t) > 0.0)
+        Ok(())
+    }
+
+    /// The mesh, unless every triangle is degenerate.
+    fn with_area(self, source: Option<&str>) -> Result<Self> {
+        if self.surface_area() <= 0.0 || !self.triangles.iter().any(|t| self.triangle_area(t) > 0.0)
         {
-            return Err(invalid(format!(
-                "all {} triangles are degenerate (zero area)",
-                mesh.triangles.len()
-            )));
+            return Err(Error::InvalidMesh {
+                file: source.map(str::to_string),
+                reason: format!(
+                    "all {} triangles are degenerate (zero area)",
+                    self.triangles.len()
+                ),
+            });
         }
-        Ok(mesh)
+        Ok(self)
     }
 
     /// Merges vertices that lie within [`WELD_TOLERANCE`] × the mesh's extent of an earlier
@@ -398,14 +423,119 @@ impl TriangleMesh {
         self.triangles.iter().map(|t| self.triangle_area(t)).sum()
     }
 
+    /// Enclosed volume, world units³, by the divergence theorem: positive when the triangles
+    /// are counter-clockwise seen from outside, negative for an inside-out mesh. Meaningful
+    /// for closed meshes.
+    ///
+    /// ```
+    /// use levelset_grid::{TriangleMesh, Vec3};
+    /// let cylinder = TriangleMesh::cylinder(Vec3::ZERO, 1.0, 2.0, 6)?; // a hexagonal prism
+    /// let hexagon = 1.5 * 3f64.sqrt();
+    /// assert!((cylinder.volume() - 2.0 * hexagon).abs() < 1e-6);
+    /// # Ok::<(), levelset_grid::Error>(())
+    /// ```
+    pub fn volume(&self) -> f64 {
+        // Tetrahedra from a vertex of the mesh rather than the origin: a part far from the
+        // origin would otherwise lose digits to cancellation.
+        let o = self.vertices.first().map_or(DVec3::ZERO, |v| v.as_dvec3());
+        let six: f64 = self
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.vertices[i as usize].as_dvec3() - o);
+                a.dot(b.cross(c))
+            })
+            .sum();
+        six / 6.0
+    }
+
+    /// Writes the mesh as binary STL: an 80-byte header of zeros, the triangle count, then 50
+    /// bytes per triangle (the unit facet normal from the winding and three corners, f32,
+    /// world units).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] above 2³² − 1 triangles (the format's count field);
+    /// [`Error::Io`] when a write fails.
+    pub fn write_stl(&self, mut w: impl Write) -> Result<()> {
+        if u32::try_from(self.triangles.len()).is_err() {
+            return Err(Error::param(
+                "mesh",
+                format!(
+                    "{} triangles do not fit binary STL's 32-bit count",
+                    self.triangles.len()
+                ),
+            ));
+        }
+        let facets = self.triangles.iter().map(|t| {
+            let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+            stl_io::Triangle {
+                normal: stl_io::Normal::new((b - a).cross(c - a).normalize_or_zero().to_array()),
+                vertices: [a, b, c].map(|p| stl_io::Vertex::new(p.to_array())),
+            }
+        });
+        stl_io::write_stl(&mut w, facets).map_err(crate::output::io_err)
+    }
+
+    /// Writes the mesh as Wavefront OBJ text: a comment line, one `v x y z` line per vertex
+    /// (world units, the shortest decimals that read back exactly), then one `f a b c` line
+    /// per triangle (1-based indices, the mesh's winding).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Io`] when a write fails.
+    pub fn write_obj(&self, w: impl Write) -> Result<()> {
+        let mut w = BufWriter::new(w);
+        let mut body = || -> std::io::Result<()> {
+            writeln!(
+                w,
+                "# levelset-grid: {} vertices, {} triangles",
+                self.vertices.len(),
+                self.triangles.len()
+            )?;
+            for v in &self.vertices {
+                writeln!(w, "v {} {} {}", v.x, v.y, v.z)?;
+            }
+            for t in &self.triangles {
+                writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
+            }
+            w.flush()
+        };
+        body().map_err(crate::output::io_err)
+    }
+
+    /// Writes the mesh to `path` in the format its extension names (`.stl`: binary STL, as
+    /// [`TriangleMesh::write_stl`]; `.obj`: as [`TriangleMesh::write_obj`]), through
+    /// [`crate::output::write_atomically`]: the file appears complete or not at all.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Format`] for another extension (nothing is written), [`Error::Io`] naming
+    /// `path` when it cannot be written, and the writers' errors.
+    pub fn write_to_path(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("stl") => crate::output::write_atomically(path, |w| self.write_stl(w)),
+            Some("obj") => crate::output::write_atomically(path, |w| self.write_obj(w)),
+            _ => Err(Error::Format {
+                path: path.to_path_buf(),
+                reason: "unknown mesh format: expected a .stl or .obj file".into(),
+            }),
+        }
+    }
+
     fn triangle_area(&self, t: &[u32; 3]) -> f64 {
         let [a, b, c] = t.map(|i| self.vertices[i as usize].as_dvec3());
         0.5 * (b - a).cross(c - a).length()
     }
 }
 
-/// FxHash's multiply-rotate hash for the welding cells' integer keys: with std's SipHash, the
-/// 27 cell look-ups per vertex took most of a weld (1.5 s of 2 s for a mesh of 0.5 M vertices).
+/// FxHash's multiply-rotate hash for the welding cells' integer keys: a weld looks up 27 cells
+/// per vertex (meshing spot, 0.5 M vertices, took 2.0 s with std's SipHash, 0.40 s with this).
 #[derive(Default)]
 struct CellHasher(u64);
 

@@ -37,7 +37,7 @@ use crate::{Axis, Contour, Error, Layer, Result};
 /// The path reported for write errors on a writer that is not a named file.
 const STREAM: &str = "<output>";
 
-fn io_err(source: std::io::Error) -> Error {
+pub(crate) fn io_err(source: std::io::Error) -> Error {
     Error::Io {
         path: PathBuf::from(STREAM),
         source,

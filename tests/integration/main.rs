@@ -6,6 +6,7 @@ mod fuzz;
 mod grid;
 mod hostile;
 mod hybrid;
+mod mesh_out;
 mod models;
 mod msrv;
 mod pathing;
