@@ -8,6 +8,7 @@
 //!                 [--format json|svg] [-o OUT]
 //! lsg path MODEL [--axis y] [--every N] [--tool-axis X,Y,Z] [--max-angle DEG]
 //!                [--simplify TOL] [--format json|csv|svg] [-o OUT]
+//! lsg mesh MODEL|FILE.vdb OUT.stl|OUT.obj [--adaptivity A] [--level D]
 //! ```
 
 use std::io::{IsTerminal, Write};
@@ -19,7 +20,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use levelset_grid::output::{self, SvgOptions};
 use levelset_grid::{
-    Axis, BuildSettings, Layer, LayerPlan, LevelSetGrid, SliceSettings, TriangleMesh,
+    Axis, BuildSettings, Layer, LayerPlan, LevelSetGrid, MeshSettings, SliceSettings, TriangleMesh,
 };
 
 /// `println!` for everything lsg prints on stdout: returns a [`CliResult`] so that a closed
@@ -81,6 +82,9 @@ enum Command {
     },
     /// Slices a model into layers of closed contours (JSON or SVG).
     Slice(SliceArgs),
+    /// Writes the grid's zero surface as a closed triangle mesh (binary STL or OBJ); prints
+    /// its triangles, vertices and volume.
+    Mesh(MeshArgs),
     /// Surface paths on section curves, filtered by the tool's orientation (JSON, CSV or SVG).
     Path(paths::PathArgs),
     /// Checks tool poses (cutter and holder) against the part: verdicts CSV.
@@ -148,6 +152,23 @@ struct SliceArgs {
     out: Option<PathBuf>,
 }
 
+#[derive(Args, Debug)]
+struct MeshArgs {
+    /// The model: .stl, .obj or .vdb.
+    model: PathBuf,
+    /// The mesh to write: .stl (binary) or .obj.
+    out: PathBuf,
+    #[command(flatten)]
+    build: BuildArgs,
+    /// Adaptivity in [0, 1]: 0 puts a vertex in every voxel the surface crosses; larger values
+    /// merge flatter regions into fewer triangles.
+    #[arg(long, value_name = "A", default_value_t = 0.0, value_parser = unit_interval)]
+    adaptivity: f64,
+    /// Iso level meshed (world units; negative is inside the surface).
+    #[arg(long, value_name = "D", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    level: f64,
+}
+
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 enum SliceFormat {
     Json,
@@ -187,6 +208,15 @@ fn finite(s: &str) -> Result<f64, String> {
         Ok(x)
     } else {
         Err(format!("must be a finite number, got {s}"))
+    }
+}
+
+fn unit_interval(s: &str) -> Result<f64, String> {
+    let x = finite(s)?;
+    if (0.0..=1.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("must be in [0, 1], got {s}"))
     }
 }
 
@@ -485,6 +515,49 @@ fn cmd_convert(model: &Path, out: &Path, args: &BuildArgs) -> CliResult<()> {
     Ok(())
 }
 
+fn cmd_mesh(a: &MeshArgs) -> CliResult<()> {
+    // Checked before the (possibly long) build; the library refuses other extensions too.
+    let ext = a
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("stl" | "obj")) {
+        return Err(format!(
+            "{}: the output must be a .stl or .obj file",
+            a.out.display()
+        ));
+    }
+    let m = load(&a.model, &a.build)?;
+    let settings = MeshSettings {
+        adaptivity: a.adaptivity,
+        isovalue: a.level,
+    };
+    let t = Instant::now();
+    let mesh = m.grid.to_mesh(&settings).map_err(lib)?;
+    let elapsed = t.elapsed();
+    mesh.write_to_path(&a.out).map_err(lib)?;
+    // The grid's measure is that of its zero surface: compared only at level 0.
+    let grid = if a.level == 0.0 {
+        let v = m.grid.measure().map_err(lib)?.volume;
+        format!(
+            " (grid {v:.4} mm3, {:+.3} %)",
+            100.0 * (mesh.volume() / v - 1.0)
+        )
+    } else {
+        String::new()
+    };
+    say!(
+        "meshed {} triangles, {} vertices in {:.1} ms; volume {:.4} mm3{grid}",
+        mesh.triangle_count(),
+        mesh.vertices().len(),
+        elapsed.as_secs_f64() * 1e3,
+        mesh.volume()
+    )?;
+    eprintln!("lsg: wrote {}", a.out.display());
+    Ok(())
+}
+
 fn slice_format(format: Option<SliceFormat>, out: Option<&Path>) -> SliceFormat {
     format.unwrap_or_else(
         || match out.and_then(|p| p.extension()).and_then(|e| e.to_str()) {
@@ -617,6 +690,7 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Partial(a) => hybrid::cmd_partial(&a),
         Command::Avoid(a) => hybrid::cmd_avoid(&a),
         Command::Slice(a) => cmd_slice(&a),
+        Command::Mesh(a) => cmd_mesh(&a),
         Command::Path(a) => paths::cmd_path(&a),
     }
 }

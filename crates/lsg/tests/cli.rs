@@ -588,3 +588,127 @@ fn avoid_and_paths_on_the_built_part() {
         zs.iter().fold(f64::MIN, |a, &b| a.max(b))
     );
 }
+
+/// The volume `lsg mesh` printed: `... volume V mm3 ...`.
+fn printed_volume(out: &Output) -> f64 {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let after = text
+        .split("volume ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{text}"));
+    after.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn mesh_writes_closed_stl_and_obj() {
+    let dir = scratch("mesh");
+    let stl = cylinder_stl(&dir);
+    let input = TriangleMesh::from_path(&stl).unwrap().volume();
+    let out_stl = dir.join("out.stl");
+    let out = lsg_ok(&["mesh", stl.to_str().unwrap(), out_stl.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.starts_with("meshed ") && text.contains(" triangles, "),
+        "{text}"
+    );
+    let mesh = TriangleMesh::from_path(&out_stl).unwrap();
+    assert!(mesh.is_closed());
+    assert!(
+        text.contains(&format!("meshed {} triangles", mesh.triangle_count())),
+        "{text}"
+    );
+    assert!(
+        (mesh.volume() - printed_volume(&out)).abs() < 1e-3,
+        "{text}"
+    );
+    assert!(
+        (mesh.volume() / input - 1.0).abs() < 0.005,
+        "{} vs {input}",
+        mesh.volume()
+    );
+    let (lo, hi) = mesh.bbox();
+    assert!(lo.z.abs() < 0.05 && (hi.z - 10.0).abs() < 0.05 && (hi.x - 5.0).abs() < 0.05);
+
+    // From a .vdb, adaptive, as OBJ; --scale applies to meshes.
+    let vdb = dir.join("c.vdb");
+    lsg_ok(&["convert", stl.to_str().unwrap(), vdb.to_str().unwrap()]);
+    // A machined part comes as a .vdb: its sections draw as SVG from it.
+    let svg = dir.join("sections.svg");
+    lsg_ok(&[
+        "slice",
+        vdb.to_str().unwrap(),
+        "--step",
+        "2",
+        "--format",
+        "svg",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    let pic = std::fs::read_to_string(&svg).unwrap();
+    assert!(pic.starts_with("<svg"), "{pic}");
+    assert_eq!(
+        pic.matches("<g class=\"layer\"").count(),
+        5,
+        "layers at z = 1, 3, .., 9"
+    );
+    assert_eq!(pic.matches("<path class=\"outer\"").count(), 5);
+    let obj = dir.join("out.obj");
+    let out = lsg_ok(&[
+        "mesh",
+        vdb.to_str().unwrap(),
+        obj.to_str().unwrap(),
+        "--adaptivity",
+        "0.5",
+    ]);
+    let coarse = TriangleMesh::from_path(&obj).unwrap();
+    assert!(coarse.is_closed());
+    assert!(coarse.triangle_count() < mesh.triangle_count() / 2);
+    // Facets up to a leaf wide (8 voxels, 1.6 mm) on a radius of 5 mm: their chords cut off
+    // about 1.7 % (adaptivity 0 above: within 0.5 %).
+    assert!(
+        (coarse.volume() / input - 1.0).abs() < 0.025,
+        "{}",
+        coarse.volume()
+    );
+    assert!((coarse.volume() - printed_volume(&out)).abs() < 1e-3);
+    let big = dir.join("big.stl");
+    let out = lsg_ok(&[
+        "mesh",
+        stl.to_str().unwrap(),
+        big.to_str().unwrap(),
+        "--scale",
+        "2",
+        "--voxel",
+        "0.4",
+    ]);
+    assert!((printed_volume(&out) / (8.0 * input) - 1.0).abs() < 0.005);
+}
+
+#[test]
+fn mesh_bad_outputs_name_the_path_and_write_nothing() {
+    let dir = scratch("mesh-bad");
+    let stl = cylinder_stl(&dir);
+    let s = stl.to_str().unwrap();
+    let ply = dir.join("out.ply");
+    let missing = dir.join("no-such-dir").join("out.stl");
+    for (args, named) in [
+        (vec!["mesh", s, ply.to_str().unwrap()], Some(&ply)),
+        (vec!["mesh", s, missing.to_str().unwrap()], Some(&missing)),
+        (vec!["mesh", s, "x.stl", "--adaptivity", "1.5"], None),
+        (vec!["mesh", s, "x.stl", "--level", "5"], None),
+    ] {
+        let out = lsg(&args);
+        assert_one_line_error(&out);
+        if let Some(path) = named {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains(path.to_str().unwrap()), "{err}");
+        }
+    }
+    // Only the input is left: no output, no temporary file.
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["cylinder.stl"]);
+    assert!(!Path::new("x.stl").exists());
+}
