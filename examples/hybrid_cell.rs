@@ -11,7 +11,9 @@ use levelset_grid::{
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = std::env::args().nth(1).unwrap_or_else(|| "hybrid-cell-out".into());
+    let out = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "hybrid-cell-out".into());
     std::fs::create_dir_all(&out)?;
     let h = 0.2;
     let tool = CuttingTool::new("ball:6:30".parse()?, Some("20:40".parse()?));
@@ -25,7 +27,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = CollisionModel::from_grids(&fine, Some(&coarse))?;
     drop((fine, coarse));
     let mut cell = HybridCell::new(&design, CellSettings::new(tool))?;
-    println!("design and collision grids in {:.2} s", t.elapsed().as_secs_f64());
+    println!(
+        "design and collision grids in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
     let report = cell.run(&model, |round, _| {
         println!(
             "front {:6.2} mm: {:4} paths, {:6} moves ({} colliding, {} retracts), removed {:8.2} mm3, volume {:9.2} mm3",

@@ -150,6 +150,7 @@ mod removal;
 mod section;
 mod slice;
 mod stock;
+mod surface_mesh;
 mod vdb;
 
 pub use build_state::BuildState;
@@ -178,6 +179,7 @@ pub use removal::Removal;
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
 pub use stock::StockShape;
+pub use surface_mesh::MeshSettings;
 
 /// The README's examples, compiled as doctests so that they stay true (one needs `geo`).
 #[cfg(all(doctest, feature = "geo"))]
