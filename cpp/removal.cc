@@ -37,10 +37,42 @@ struct Sweep {
 
 // Signed distance to the cylinder of radius rho over [s0, s1] along the axis, from a point at
 // axial position t and radial offset (x, y).
+// (sqrt rather than hypot: hypot's overflow care costs several times more, and tool
+// coordinates are far from overflowing.)
 inline double cylinder_sd(double t, double x, double y, double rho, double s0, double s1) {
-    const double r = std::hypot(x, y) - rho;
+    const double r = std::sqrt(x * x + y * y) - rho;
     const double z = std::max(s0 - t, t - s1);
-    return std::min(std::max(r, z), 0.0) + std::hypot(std::max(r, 0.0), std::max(z, 0.0));
+    const double ro = std::max(r, 0.0), zo = std::max(z, 0.0);
+    return std::min(std::max(r, z), 0.0) + std::sqrt(ro * ro + zo * zo);
+}
+
+// Distance from the point (t, x, y) of the tool frame to the parallelogram swept by the axial
+// segment [s0, s1] along the move (along, eu, ev): the core of a ball end's sweep, any move.
+inline double parallelogram_distance(double t, double x, double y, double s0, double s1,
+                                     double along, double eu, double ev) {
+    const Vec3d q(t, x, y), e1(1.0, 0.0, 0.0), e2(along, eu, ev);
+    const double l1 = s1 - s0;
+    // Inside the parallelogram's projection: the distance to its plane.
+    const Vec3d n = e1.cross(e2);
+    const double nn = n.lengthSqr();
+    const Vec3d r = q - Vec3d(s0, 0.0, 0.0);
+    if (nn > 1e-24) {
+        // Coordinates (a along the axis, b along the move) of the projection of r.
+        const double e22 = e2.lengthSqr(), e12 = e2[0];
+        const double det = e22 - e12 * e12;  // |e1|² = 1
+        const double r1 = r[0], r2 = r.dot(e2);
+        const double a = (r1 * e22 - r2 * e12) / det, b = (r2 - r1 * e12) / det;
+        if (a >= 0.0 && a <= l1 && b >= 0.0 && b <= 1.0) return std::abs(r.dot(n)) / std::sqrt(nn);
+    }
+    auto segment = [&](const Vec3d &p0, const Vec3d &d) {
+        const double dd = d.lengthSqr();
+        const double k = dd > 0 ? std::clamp((q - p0).dot(d) / dd, 0.0, 1.0) : 0.0;
+        return (q - p0 - k * d).lengthSqr();
+    };
+    const Vec3d a0(s0, 0.0, 0.0), a1(s1, 0.0, 0.0);
+    const double d2 = std::min({segment(a0, e1 * l1), segment(a0 + e2, e1 * l1), segment(a0, e2),
+                                segment(a1, e2)});
+    return std::sqrt(d2);
 }
 
 // Signed distance from world point x to the body swept by `s` (the union of its parts, each a
@@ -62,6 +94,8 @@ double swept_sd(const Sweep &s, const std::vector<BodyPart> &body, const Vec3d &
                              p.t1 + std::max(0.0, s.along));
         } else if (level) {
             sd = cylinder_sd(t, qu - w * s.eu, qv - w * s.ev, p.core_radius, p.t0, p.t1);
+        } else if (p.core_radius == 0.0) {
+            sd = parallelogram_distance(t, qu, qv, p.t0, p.t1, s.along, s.eu, s.ev);
         } else {
             // The signed distance to a convex set is convex in the translation: golden
             // section over the move's parameter.
@@ -73,7 +107,7 @@ double swept_sd(const Sweep &s, const std::vector<BodyPart> &body, const Vec3d &
             double lo = 0.0, hi = 1.0;
             double m1 = hi - g * (hi - lo), m2 = lo + g * (hi - lo);
             double f1 = f(m1), f2 = f(m2);
-            for (int i = 0; i < 48 && hi - lo > 1e-9; ++i) {
+            for (int i = 0; i < 40 && hi - lo > 1e-7; ++i) {
                 if (f1 <= f2) {
                     hi = m2, m2 = m1, f2 = f1;
                     m1 = hi - g * (hi - lo), f1 = f(m1);
@@ -235,8 +269,14 @@ Removal sweep_tool(Grid &g, rust::Slice<const BodyPart> body_in,
                 } else if (add ? old > -bg : old < bg) {
                     const Vec3d x = (origin + Coord(n >> 6, (n >> 3) & 7, n & 7)).asVec3d() * h;
                     double tool = std::numeric_limits<double>::infinity();
-                    for (size_t k = job.first; k < job.last && tool > -band; ++k)
+                    for (size_t k = job.first; k < job.last && tool > -band; ++k) {
+                        // Outside a move's box (grown by the band) it changes nothing here.
+                        const Sweep &sw = sweeps[hits[k].second];
+                        if (x[0] < sw.lo[0] || x[0] > sw.hi[0] || x[1] < sw.lo[1] ||
+                            x[1] > sw.hi[1] || x[2] < sw.lo[2] || x[2] > sw.hi[2])
+                            continue;
                         tool = std::min(tool, body_sd(hits[k].second, x));
+                    }
                     nv = add ? std::min(old, float(tool)) : std::max(old, float(-tool));
                 }
                 const bool on = std::abs(nv) < bg;

@@ -11,6 +11,34 @@ use crate::{
     Pose, Result, Tool,
 };
 
+/// How far finishing passes keep off the design surface (mm): above the checks' tolerance,
+/// and far below a voxel.
+const FINISH_GAP: f64 = 0.01;
+
+/// The largest turn of the normal between two finishing points, degrees.
+const MAX_TURN_DEG: f64 = 8.0;
+
+/// Contact points with their normals, with points added where the normal turns by more than
+/// [`MAX_TURN_DEG`] (normals interpolated, contacts linearly): at an edge the ball rolls over it
+/// rather than cutting the corner with a chord.
+fn roll_around_edges(points: &[(DVec3, DVec3)]) -> Vec<(DVec3, DVec3)> {
+    let mut out = Vec::with_capacity(points.len());
+    for (i, &(p, n)) in points.iter().enumerate() {
+        if let Some(&(q, m)) = points.get(i + 1) {
+            out.push((p, n));
+            let turn = n.dot(m).clamp(-1.0, 1.0).acos().to_degrees();
+            let steps = (turn / MAX_TURN_DEG).ceil() as usize;
+            for k in 1..steps {
+                let f = k as f64 / steps as f64;
+                out.push((p.lerp(q, f), n.lerp(m, f).normalize_or(n)));
+            }
+        } else {
+            out.push((p, n));
+        }
+    }
+    out
+}
+
 /// How a [`HybridCell`] builds and finishes a part (world units: mm).
 #[derive(Debug, Clone)]
 pub struct CellSettings {
@@ -239,9 +267,11 @@ impl HybridCell {
                     if path.closed {
                         points.extend(points.first().copied());
                     }
-                    for (p, n) in points {
+                    for (p, n) in roll_around_edges(&points) {
                         if p.z >= min_z {
-                            run.push(p + r * (n - DVec3::Z));
+                            // The ball touching the surface at p, 0.01 mm off it: the grid's
+                            // own error then never reads a finishing pass as a gouge.
+                            run.push(p + (r + FINISH_GAP) * n - r * DVec3::Z);
                         } else if run.len() > 1 {
                             planned.push(std::mem::take(&mut run));
                         } else {
