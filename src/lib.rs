@@ -148,6 +148,7 @@ pub mod reference;
 mod section;
 mod slice;
 mod vdb;
+mod vdb_validate;
 
 pub use build_state::BuildState;
 pub use collision::{CollisionModel, CollisionSettings, COLLISION_MARGIN};
