@@ -26,6 +26,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cerrno>
+#include <dlfcn.h>
+#include <iostream>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -283,9 +285,44 @@ size_t buffer_split(const Buffers &b) { return b.split; }
 Grid::Grid(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Grid::~Grid() = default;
 
+namespace {
+// openvdb::initialize() gives OpenVDB's logger (when the library is built with log4cplus, as
+// Debian's is) a console appender on stdout: its warnings ("... has more than one grid named")
+// would mix into our programs' output. Reconfigure that logger onto stderr, through log4cplus's
+// C API found at run time: its headers are not needed, and a build without log4cplus (whose
+// warnings go to std::cerr already) simply has no such symbol.
+void log_to_stderr() {
+    using Configure = int (*)(const char *);
+    void *sym = dlsym(RTLD_DEFAULT, "log4cplus_str_reconfigure");
+    if (!sym) return;
+    reinterpret_cast<Configure>(sym)(
+        "log4cplus.logger.openvdb=WARN, OPENVDB\n"
+        "log4cplus.additivity.openvdb=false\n"
+        "log4cplus.appender.OPENVDB=log4cplus::ConsoleAppender\n"
+        "log4cplus.appender.OPENVDB.logToStdErr=true\n"
+        "log4cplus.appender.OPENVDB.layout=log4cplus::PatternLayout\n"
+        "log4cplus.appender.OPENVDB.layout.ConversionPattern=OpenVDB %p: %m%n\n");
+}
+}  // namespace
+
+// A warning through OpenVDB's own logger, as libopenvdb logs them (the tests check where
+// it goes).
+void log_openvdb_warning(rust::Str message) {
+    ensure_init();
+    const std::string text(message);
+    using Log = int (*)(const char *, int, const char *);
+    void *sym = dlsym(RTLD_DEFAULT, "log4cplus_logger_log_str");
+    // 30000 is log4cplus's WARN_LOG_LEVEL; without log4cplus OpenVDB warns on std::cerr.
+    if (!sym || reinterpret_cast<Log>(sym)("openvdb", 30000, text.c_str()) != 0)
+        std::cerr << "WARNING: " << text << std::endl;
+}
+
 void ensure_init() {
     static std::once_flag once;
-    std::call_once(once, [] { openvdb::initialize(); });
+    std::call_once(once, [] {
+        openvdb::initialize();
+        log_to_stderr();
+    });
 }
 
 std::unique_ptr<Grid> wrap(FloatGrid::Ptr g) {

@@ -115,6 +115,7 @@ std::unique_ptr<Buffers> dense_plane_via_clip(const Grid &g, uint8_t axis, int32
 // the OS error as "errno N: ...".
 uint64_t write_vdb(const Grid &g, rust::Str path, bool seekable);
 std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name);
+void log_openvdb_warning(rust::Str message);
 
 // Surface pathing: the narrow band widened by `dilation` voxels each side (tools::dilateSdf,
 // fast sweeping from the existing band), background set to half_width * h.

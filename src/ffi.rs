@@ -167,6 +167,7 @@ pub(crate) mod bridge {
 
         fn write_vdb(g: &Grid, path: &str, seekable: bool) -> Result<u64>;
         fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
+        fn log_openvdb_warning(message: &str);
 
         fn widen_level_set(g: &Grid, dilation: i32, half_width: f64) -> Result<UniquePtr<Grid>>;
 

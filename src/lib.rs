@@ -173,6 +173,8 @@ pub use mesh::{TriangleMesh, WELD_TOLERANCE};
 pub use pathing::{PathLayer, PathSettings, SurfacePath, Tool, NORMALS_MIN_HALF_WIDTH};
 pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
+#[doc(hidden)]
+pub use vdb::log_openvdb_warning;
 
 /// The README's examples, compiled as doctests so that they stay true (one needs `geo`).
 #[cfg(all(doctest, feature = "geo"))]

@@ -102,3 +102,11 @@ impl LevelSetGrid {
         Ok(grid)
     }
 }
+
+/// Logs `message` as a warning through OpenVDB's logger, the way libopenvdb reports problems
+/// (an unsupported file version, duplicate grid names). Such warnings go to stderr, never to
+/// stdout, where the programs' own output goes. For tests of that routing.
+#[doc(hidden)]
+pub fn log_openvdb_warning(message: &str) {
+    bridge::log_openvdb_warning(message);
+}
