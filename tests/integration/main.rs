@@ -12,3 +12,4 @@ mod pathing;
 mod section;
 mod slicing;
 mod validity;
+mod vdbcheck;
