@@ -1173,4 +1173,45 @@ mod tests {
         evil.extend(&bytes[count + 4..]);
         refused(&evil, "would allocate about");
     }
+
+    /// The check's cost on a large valid file: `LSG_VDB_TIMING=file.vdb cargo test --release
+    /// --lib -- --ignored --nocapture check_timing` prints medians of 5 of the check alone and
+    /// of the whole read (file read, check, OpenVDB).
+    #[test]
+    #[ignore = "timing on a file named by LSG_VDB_TIMING"]
+    fn check_timing() {
+        let Some(path) = std::env::var_os("LSG_VDB_TIMING") else {
+            return;
+        };
+        let median = |f: &mut dyn FnMut()| {
+            let mut t: Vec<f64> = (0..5)
+                .map(|_| {
+                    let s = std::time::Instant::now();
+                    f();
+                    s.elapsed().as_secs_f64()
+                })
+                .collect();
+            t.sort_by(f64::total_cmp);
+            t[2]
+        };
+        let bytes = std::fs::read(&path).unwrap();
+        let check = median(&mut || {
+            validate(&bytes).unwrap();
+        });
+        let read = median(&mut || {
+            crate::LevelSetGrid::read_vdb(&path, None).unwrap();
+        });
+        let s = validate(&bytes).unwrap();
+        println!(
+            "{} bytes, {} leaves: check {:.1} ms, read_vdb {:.1} ms (without the check about \
+             {:.1} ms: +{:.0}%), estimated allocation {} MiB",
+            bytes.len(),
+            s.leaves,
+            check * 1e3,
+            read * 1e3,
+            (read - check) * 1e3,
+            100.0 * check / (read - check),
+            s.alloc >> 20
+        );
+    }
 }

@@ -1,11 +1,13 @@
 //! Byte-flip mutants of a .vdb file through `lsg info`, each in its own process under a 3 GB
-//! address-space limit: reports signals (crashes, aborts) and peak memory. OpenVDB 10's reader
-//! trusts the stream (issue 15): of 3,000 mutants, 3 still corrupt the heap (a raw blosc chunk
-//! longer than its leaf, read by `bloscFromStream` before it checks the length), so this is not
-//! part of the default run:
+//! address-space limit: reports signals (crashes, aborts), panics and peak memory. The seed is
+//! the calibration cube converted by `lsg convert` when LSG_MODELS names the models (else a
+//! grid of its size). OpenVDB 10's reader trusts the stream (issue 15): before the check in
+//! src/vdb_validate.rs, 59 of these 3,000 mutants corrupted the heap. It takes minutes, so it
+//! is not part of the default run:
 //!
 //! ```text
-//! cargo test -p lsg --test fuzz_vdb -- --ignored --nocapture    # LSG_FUZZ_MUTANTS=N (800)
+//! LSG_MODELS=../shared/models cargo test -p lsg --test fuzz_vdb -- --ignored --nocapture
+//! LSG_FUZZ_MUTANTS=N (800)
 //! ```
 
 use std::os::unix::process::ExitStatusExt;
@@ -43,7 +45,7 @@ fn mutant(bytes: &[u8], seed: u64) -> Vec<u8> {
 }
 
 #[test]
-#[ignore = "OpenVDB's reader crashes on some mutants (issue 15); run by hand"]
+#[ignore = "minutes of subprocesses; run by hand (see the module docs)"]
 fn mutated_vdb_files_through_lsg_info() {
     let have = |tool: &str| Command::new(tool).arg("--version").output().is_ok();
     if !(have("prlimit") && std::path::Path::new("/usr/bin/time").exists()) {
@@ -53,18 +55,39 @@ fn mutated_vdb_files_through_lsg_info() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("lsg-fuzz-vdb");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    // A calibration-cube-sized grid: a 20 mm cube at 0.5 mm.
+    // The calibration cube converted by `lsg convert` (LSG_MODELS), else a grid of its size:
+    // a 20 mm cube at 0.5 mm.
     let seed_file = dir.join("cube.vdb");
-    LevelSetGrid::cuboid(DVec3::ZERO, DVec3::splat(20.0), 0.5, 3.0)
-        .unwrap()
-        .write_vdb(&seed_file)
-        .unwrap();
+    let model = std::env::var_os("LSG_MODELS")
+        .map(|d| PathBuf::from(d).join("calibration_cube.stl"))
+        .filter(|p| p.exists());
+    match model {
+        Some(stl) => {
+            let out = Command::new(env!("CARGO_BIN_EXE_lsg"))
+                .arg("convert")
+                .arg(&stl)
+                .arg(&seed_file)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            println!("seed: lsg convert {}", stl.display());
+        }
+        None => LevelSetGrid::cuboid(DVec3::ZERO, DVec3::splat(20.0), 0.5, 3.0)
+            .unwrap()
+            .write_vdb(&seed_file)
+            .unwrap(),
+    }
     let bytes = std::fs::read(&seed_file).unwrap();
     let n: u64 = std::env::var("LSG_FUZZ_MUTANTS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(800);
     let (mut read, mut signals, mut peak_kb, mut big) = (0, Vec::new(), 0u64, Vec::new());
+    let mut panics = Vec::new();
     for s in 0..n {
         let path = dir.join("mutant.vdb");
         std::fs::write(&path, mutant(&bytes, s)).unwrap();
@@ -93,14 +116,19 @@ fn mutated_vdb_files_through_lsg_info() {
             std::fs::copy(&path, dir.join(format!("crash-{s}.vdb"))).unwrap();
             signals.push(s);
         }
+        if stderr.contains("panicked") || out.status.code() == Some(101) {
+            std::fs::copy(&path, dir.join(format!("panic-{s}.vdb"))).unwrap();
+            panics.push(s);
+        }
         read += usize::from(out.status.success());
     }
     println!(
-        "{n} mutants: {read} read, {} signals {signals:?}, {} above 2 GB {big:?}, peak RSS {} MB (those files kept in {})",
+        "{n} mutants: {read} read, {} signals {signals:?}, {} panics {panics:?}, {} above 2 GB {big:?}, peak RSS {} MB (those files kept in {})",
         signals.len(),
+        panics.len(),
         big.len(),
         peak_kb >> 10,
         dir.display()
     );
-    assert!(signals.is_empty() && big.is_empty());
+    assert!(signals.is_empty() && panics.is_empty() && big.is_empty());
 }
