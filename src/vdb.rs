@@ -67,7 +67,11 @@ impl LevelSetGrid {
     /// # Errors
     ///
     /// [`Error::Io`] for a missing file, [`Error::Format`] for a file OpenVDB cannot parse,
-    /// that is truncated, or that holds no such grid.
+    /// that is truncated, or that holds no such grid. The whole file is checked before OpenVDB
+    /// reads it (OpenVDB 10 trusts the sizes in its stream): a malformed or hostile file is an
+    /// [`Error::Format`] naming the byte offset and the problem, as is one whose reading would
+    /// allocate more than 64 × its size + 64 MiB. File format versions 222 to 224 (OpenVDB 6
+    /// to 10) are read.
     pub fn read_vdb(path: impl AsRef<Path>, name: Option<&str>) -> Result<Self> {
         let path = path.as_ref();
         // OpenVDB 10 trusts the sizes in the stream (a raw chunk longer than its leaf is read

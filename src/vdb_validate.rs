@@ -1198,19 +1198,24 @@ mod tests {
         let check = median(&mut || {
             validate(&bytes).unwrap();
         });
+        // What read_vdb adds: reading the file into memory, then the check.
+        let added = median(&mut || {
+            validate(&std::fs::read(&path).unwrap()).unwrap();
+        });
         let read = median(&mut || {
             crate::LevelSetGrid::read_vdb(&path, None).unwrap();
         });
         let s = validate(&bytes).unwrap();
         println!(
-            "{} bytes, {} leaves: check {:.1} ms, read_vdb {:.1} ms (without the check about \
-             {:.1} ms: +{:.0}%), estimated allocation {} MiB",
+            "{} bytes, {} leaves: check {:.1} ms, file read + check {:.1} ms, read_vdb {:.1} \
+             ms (without them about {:.1} ms: +{:.0}%), estimated allocation {} MiB",
             bytes.len(),
             s.leaves,
             check * 1e3,
+            added * 1e3,
             read * 1e3,
-            (read - check) * 1e3,
-            100.0 * check / (read - check),
+            (read - added) * 1e3,
+            100.0 * added / (read - added),
             s.alloc >> 20
         );
     }

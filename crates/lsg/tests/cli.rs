@@ -588,3 +588,30 @@ fn avoid_and_paths_on_the_built_part() {
         zs.iter().fold(f64::MIN, |a, &b| a.max(b))
     );
 }
+
+#[test]
+fn info_on_hostile_vdb_files_prints_nothing_on_stdout() {
+    // OpenVDB's logger printed "WARN: unsupported VDB file format ..." on stdout, then read the
+    // file; and a raw chunk longer than its leaf aborted the process. Now each is one line on
+    // stderr naming the byte, and stdout stays empty.
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/vdb-mutants");
+    for (file, says) in [
+        ("version-225.vdb", "file format version 225"),
+        ("blosc-raw-72372.vdb", "raw chunk of 72372 bytes"),
+    ] {
+        let out = lsg(&["info", corpus.join(file).to_str().unwrap()]);
+        assert_one_line_error(&out);
+        assert!(
+            out.stdout.is_empty(),
+            "{file}: stdout {:?}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(says) && err.contains("at byte"),
+            "{file}: {err}"
+        );
+    }
+    let out = lsg_ok(&["info", corpus.join("seed.vdb").to_str().unwrap()]);
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("WARN"));
+}
