@@ -269,6 +269,11 @@ impl<'a> Cursor<'a> {
     }
 
     fn array<const N: usize>(&mut self, what: &str) -> R<[u8; N]> {
+        if (N as u64) > self.left() {
+            return Err(self.bad(format!(
+                "truncated: {what} ({N} bytes) runs past the end of its grid or of the file"
+            )));
+        }
         let mut a = [0u8; N];
         a.copy_from_slice(self.take(N as u64, what)?);
         Ok(a)

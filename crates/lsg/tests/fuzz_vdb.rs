@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! LSG_MODELS=../shared/models cargo test -p lsg --test fuzz_vdb -- --ignored --nocapture
-//! LSG_FUZZ_MUTANTS=N (800)
+//! LSG_FUZZ_MUTANTS=N (800), LSG_FUZZ_SEED=S (0): mutants S..S+N
 //! ```
 
 use std::os::unix::process::ExitStatusExt;
@@ -86,9 +86,14 @@ fn mutated_vdb_files_through_lsg_info() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(800);
+    // LSG_FUZZ_SEED=S starts at mutant S (the default run is mutants 0..N).
+    let first: u64 = std::env::var("LSG_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
     let (mut read, mut signals, mut peak_kb, mut big) = (0, Vec::new(), 0u64, Vec::new());
     let mut panics = Vec::new();
-    for s in 0..n {
+    for s in first..first + n {
         let path = dir.join("mutant.vdb");
         std::fs::write(&path, mutant(&bytes, s)).unwrap();
         let out = Command::new("prlimit")
@@ -123,7 +128,7 @@ fn mutated_vdb_files_through_lsg_info() {
         read += usize::from(out.status.success());
     }
     println!(
-        "{n} mutants: {read} read, {} signals {signals:?}, {} panics {panics:?}, {} above 2 GB {big:?}, peak RSS {} MB (those files kept in {})",
+        "{n} mutants from {first}: {read} read, {} signals {signals:?}, {} panics {panics:?}, {} above 2 GB {big:?}, peak RSS {} MB (those files kept in {})",
         signals.len(),
         panics.len(),
         big.len(),
