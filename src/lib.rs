@@ -152,6 +152,7 @@ mod slice;
 mod stock;
 mod surface_mesh;
 mod vdb;
+mod vdb_validate;
 
 pub use build_state::BuildState;
 pub use cell::{CellReport, CellRound, CellSettings, HybridCell, StageTimes};
@@ -180,6 +181,8 @@ pub use section::{Axis, Contour, CrossSection};
 pub use slice::{Layer, LayerPlan, SliceSettings, MAX_LAYERS};
 pub use stock::StockShape;
 pub use surface_mesh::MeshSettings;
+#[doc(hidden)]
+pub use vdb::log_openvdb_warning;
 
 /// The README's examples, compiled as doctests so that they stay true (one needs `geo`).
 #[cfg(all(doctest, feature = "geo"))]

@@ -14,3 +14,4 @@ mod removal;
 mod section;
 mod slicing;
 mod validity;
+mod vdbcheck;
