@@ -20,10 +20,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let design = LevelSetGrid::demo_part(h)?;
     // Distances for the checks: the cutter's radius in the fine grid, the holder's sphere in a
-    // 1 mm one.
+    // 1 mm one. Both widened from the narrow band (fast sweeping): a CSG of wide bands would
+    // hold max/min of distances, which above the holes' rims are far below the true ones.
     let fine_band = ((tool.cutter.radius() + COLLISION_MARGIN) / h).ceil() + 1.0;
-    let fine = LevelSetGrid::demo_part_with_band(h, fine_band)?;
-    let coarse = LevelSetGrid::demo_part_with_band(1.0, 26.0)?;
+    let fine = design.widened(fine_band)?;
+    let coarse = LevelSetGrid::demo_part(1.0)?.widened(26.0)?;
     let model = CollisionModel::from_grids(&fine, Some(&coarse))?;
     drop((fine, coarse));
     let mut cell = HybridCell::new(&design, CellSettings::new(tool))?;
