@@ -6,8 +6,10 @@
 
 use std::time::Instant;
 
+use levelset_grid::output::{slices_svg, write_atomically, SvgOptions};
 use levelset_grid::{
-    CellSettings, CollisionModel, CuttingTool, HybridCell, LevelSetGrid, COLLISION_MARGIN,
+    Axis, CellSettings, CollisionModel, CuttingTool, HybridCell, LayerPlan, LevelSetGrid,
+    MeshSettings, SliceSettings, COLLISION_MARGIN,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -20,11 +22,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let design = LevelSetGrid::demo_part(h)?;
     // Distances for the checks: the cutter's radius in the fine grid, the holder's sphere in a
-    // 1 mm one. Both widened from the narrow band (fast sweeping): a CSG of wide bands would
-    // hold max/min of distances, which above the holes' rims are far below the true ones.
+    // 1 mm one (the part's primitives built with wide bands: closer to the true distances than
+    // a narrow band widened by fast sweeping, which reads 0.02 mm short inside the holes).
     let fine_band = ((tool.cutter.radius() + COLLISION_MARGIN) / h).ceil() + 1.0;
-    let fine = design.widened(fine_band)?;
-    let coarse = LevelSetGrid::demo_part(1.0)?.widened(26.0)?;
+    let fine = LevelSetGrid::demo_part_with_band(h, fine_band)?;
+    let coarse = LevelSetGrid::demo_part_with_band(1.0, 26.0)?;
     let model = CollisionModel::from_grids(&fine, Some(&coarse))?;
     drop((fine, coarse));
     let mut cell = HybridCell::new(&design, CellSettings::new(tool))?;
@@ -32,7 +34,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "design and collision grids in {:.2} s",
         t.elapsed().as_secs_f64()
     );
-    let report = cell.run(&model, |round, _| {
+    let mut snapshot = 0;
+    let report = cell.run(&model, |round, state| {
+        // Each round's sections every 1.5 mm, as the cell left the part.
+        let mut plan = SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(1.5));
+        plan.extent = Some((0.0, round.front));
+        if let Ok(layers) = state.partial().slice(&plan, None) {
+            let svg = slices_svg(Axis::Z, &layers, &SvgOptions::default());
+            let path = std::path::Path::new(&out).join(format!("round-{snapshot}.svg"));
+            let _ = write_atomically(&path, |w| w.write_all(svg.as_bytes()).map_err(|source| {
+                levelset_grid::Error::Io { path: path.clone(), source }
+            }));
+        }
+        snapshot += 1;
         println!(
             "front {:6.2} mm: {:4} paths, {:6} moves ({} colliding, {} retracts), removed {:8.2} mm3, volume {:9.2} mm3",
             round.front, round.paths, round.moves, round.colliding_moves, round.retracts, round.removed, round.volume
@@ -43,6 +57,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "design {:.1} mm3, blank {:.1} mm3, finished {:.1} mm3 ({err:+.3} %)",
         report.design_volume, report.blank_volume, report.final_volume
     );
+    let stl = std::path::Path::new(&out).join("finished.stl");
+    cell.workpiece()
+        .partial()
+        .to_mesh(&MeshSettings::default())?
+        .write_to_path(&stl)?;
+    println!("wrote {} and round-*.svg", stl.display());
     let t = report.times;
     println!(
         "deposit {:.2} s, paths {:.2} s, checks and avoidance {:.2} s, removal {:.2} s",

@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use levelset_cam::{AvoidSettings, CheckSettings, CutterShape};
 
 use crate::{
@@ -14,6 +14,9 @@ use crate::{
 /// How far finishing passes keep off the design surface (mm): above the checks' tolerance,
 /// and far below a voxel.
 const FINISH_GAP: f64 = 0.01;
+
+/// Spacing of the drop-cutter points along a finishing line, mm.
+const DROP_SPACING: f64 = 0.25;
 
 /// The largest turn of the normal between two finishing points, degrees.
 const MAX_TURN_DEG: f64 = 8.0;
@@ -50,7 +53,7 @@ pub struct CellSettings {
     pub allowance: f64,
     /// The finishing tool (a ball end; the holder is collision-checked).
     pub tool: CuttingTool,
-    /// Spacing of the finishing passes: x-sections across the part (tops, slopes) and
+    /// Spacing of the finishing passes: drop-cutter lines along y (tops, slopes) and
     /// z-sections up the walls.
     pub stepover: f64,
     /// Clearance above the drop height where a planned pass would collide.
@@ -61,7 +64,9 @@ pub struct CellSettings {
 
 impl CellSettings {
     /// 0.3 mm layers, finishing every 10 layers with 0.5 mm stepover and 0.02 mm clearance,
-    /// 0.4 mm allowance, with `tool`.
+    /// 0.4 mm allowance, with `tool`; checks with a cutter tolerance of 0.02 mm (finishing
+    /// passes run 0.01 mm off the surface, and a grid's distances a few voxels out are that
+    /// much short).
     pub fn new(tool: CuttingTool) -> Self {
         Self {
             layer_height: 0.3,
@@ -70,7 +75,10 @@ impl CellSettings {
             tool,
             stepover: 0.5,
             clearance: 0.02,
-            check: CheckSettings::default(),
+            check: CheckSettings {
+                tolerance: 0.02,
+                ..CheckSettings::default()
+            },
         }
     }
 }
@@ -124,16 +132,18 @@ pub struct CellReport {
 
 /// A hybrid cell on one part: the blank (the design grown by the allowance) is deposited layer
 /// by layer along +z on its bottom face; every [`CellSettings::finish_every`] layers, the
-/// design's surfaces built so far are finished with a ball end (surface paths on the design's
-/// partial part, tool tips offset by the ball's radius along the normals, checked with tool and
-/// holder against the design and avoided), and what the passes sweep is removed from the
-/// workpiece, on which depositing goes on.
+/// design's surfaces built so far are finished with a ball end (walls: surface paths on the
+/// design's partial part, tips offset by the ball's radius along the normals; tops and slopes:
+/// drop-cutter lines; all checked with tool and holder against the design and avoided), and
+/// what the passes sweep is removed from the workpiece, on which depositing goes on.
 #[derive(Debug)]
 pub struct HybridCell {
     settings: CellSettings,
     workpiece: BuildState,
     design: BuildState,
     top: f64,
+    /// The design's box grown by the ball's radius (x, y) and its bottom (z).
+    footprint: (DVec3, DVec3),
 }
 
 impl HybridCell {
@@ -181,7 +191,16 @@ impl HybridCell {
             design.half_width(),
         )?;
         let blank = grown.intersection(&above)?;
+        let r = settings.tool.cutter.radius();
+        let (dlo, dhi) = design
+            .world_bbox()
+            .ok_or_else(|| Error::param("design", "the design grid is empty"))?;
+        let footprint = (
+            DVec3::new(dlo.x - r, dlo.y - r, bottom),
+            DVec3::new(dhi.x + r, dhi.y + r, top),
+        );
         Ok(Self {
+            footprint,
             workpiece: BuildState::new(&blank, Axis::Z)?,
             design: BuildState::new(design, Axis::Z)?,
             top: top + settings.allowance,
@@ -248,40 +267,58 @@ impl HybridCell {
 
         let t = Instant::now();
         let reachable = Tool::new(DVec3::Z, 91.0)?;
-        // Walls: z-sections through the new layers; tops and slopes: x-sections, kept where
-        // they are new (within the ball's radius below the last round's front).
+        // Walls: surface paths on z-sections through the new layers, tips offset along the
+        // normals.
         let mut walls = PathSettings::new(Axis::Z, LayerPlan::LayerHeight(s.stepover), reachable);
         walls.from = finished.is_finite().then_some(finished);
         walls.to = Some(front);
-        let mut across = PathSettings::new(Axis::X, LayerPlan::LayerHeight(s.stepover), reachable);
-        for p in [&mut walls, &mut across] {
-            p.simplify = Some(0.005);
-        }
+        // No simplification: at a corner it keeps the corner's blended normal and drops the
+        // flat face's exact ones beside it, and the ball then misses the face near the corner.
         let mut planned: Vec<Vec<DVec3>> = Vec::new();
-        for (settings, min_z) in [(&walls, f64::NEG_INFINITY), (&across, finished - r)] {
-            for layer in self.design.surface_paths(settings, None)? {
-                for path in layer.paths {
-                    let mut run = Vec::new();
-                    let mut points: Vec<(DVec3, DVec3)> =
-                        path.points.into_iter().zip(path.normals).collect();
-                    if path.closed {
-                        points.extend(points.first().copied());
-                    }
-                    for (p, n) in roll_around_edges(&points) {
-                        if p.z >= min_z {
-                            // The ball touching the surface at p, 0.01 mm off it: the grid's
-                            // own error then never reads a finishing pass as a gouge.
-                            run.push(p + (r + FINISH_GAP) * n - r * DVec3::Z);
-                        } else if run.len() > 1 {
-                            planned.push(std::mem::take(&mut run));
-                        } else {
-                            run.clear();
-                        }
-                    }
-                    if run.len() > 1 {
-                        planned.push(run);
-                    }
+        for layer in self.design.surface_paths(&walls, None)? {
+            for path in layer.paths {
+                let mut points: Vec<(DVec3, DVec3)> =
+                    path.points.into_iter().zip(path.normals).collect();
+                if path.closed {
+                    points.extend(points.first().copied());
                 }
+                let tips: Vec<DVec3> = roll_around_edges(&points)
+                    .into_iter()
+                    // The ball touching the surface at p, 0.01 mm off it.
+                    .map(|(p, n)| p + (r + FINISH_GAP) * n - r * DVec3::Z)
+                    .collect();
+                if tips.len() > 1 {
+                    planned.push(tips);
+                }
+            }
+        }
+        // Tops and slopes: drop-cutter lines along y every stepover in x (gouge-free by
+        // construction), kept where the tip is built and new (within the ball's radius below
+        // the last round's front).
+        let (lo, hi) = self.footprint;
+        let n = |a: f64, b: f64, step: f64| ((b - a) / step).ceil() as usize + 1;
+        let (nx, ny) = (n(lo.x, hi.x, s.stepover), n(lo.y, hi.y, DROP_SPACING));
+        let xy: Vec<DVec2> = (0..nx)
+            .flat_map(|i| {
+                (0..ny).map(move |j| {
+                    DVec2::new(lo.x + i as f64 * s.stepover, lo.y + j as f64 * DROP_SPACING)
+                })
+            })
+            .collect();
+        let drops = model.drop(&s.tool, &xy, self.top + 1.0, lo.z - r, &s.check)?;
+        for line in drops.chunks(ny) {
+            let mut run = Vec::new();
+            for d in line {
+                if d.contact && d.tip.z <= front && d.tip.z >= finished - r {
+                    run.push(d.tip);
+                } else if run.len() > 1 {
+                    planned.push(std::mem::take(&mut run));
+                } else {
+                    run.clear();
+                }
+            }
+            if run.len() > 1 {
+                planned.push(run);
             }
         }
         times.paths += t.elapsed();

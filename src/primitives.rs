@@ -139,8 +139,13 @@ impl LevelSetGrid {
         )?;
         part = part.union(&dome.intersection(&above)?)?;
         let settings = crate::BuildSettings::new(h).half_width(w as f32);
+        // The holes reach a band beyond the plate's faces: the difference then holds the
+        // distance to the hole's wall all through the plate (with shorter holes it would hold
+        // the distance to their caps near the faces, far below the true one).
+        let reach = (2.0 + w * h) as f32;
         for (x, y) in [(-20.0, -10.0), (20.0, -10.0), (-20.0, 10.0), (20.0, 10.0)] {
-            let mesh = crate::TriangleMesh::cylinder(glam::Vec3::new(x, y, -2.0), 4.0, 12.0, 96)?;
+            let base = glam::Vec3::new(x as f32, y as f32, -reach);
+            let mesh = crate::TriangleMesh::cylinder(base, 4.0, 8.0 + 2.0 * reach, 96)?;
             part = part.difference(&Self::from_mesh(&mesh, &settings)?)?;
         }
         Ok(part)

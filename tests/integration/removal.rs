@@ -237,3 +237,29 @@ fn stocks_contain_their_part_and_offsets_move_the_surface_by_the_distance() {
     );
     assert!(part.offset(f64::NAN).is_err() && part.offset(100.0).is_err());
 }
+
+#[test]
+fn a_hybrid_cell_refuses_what_it_cannot_finish() {
+    use levelset_grid::{CellSettings, CuttingTool, HybridCell};
+    let part = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.25, 3.0).unwrap();
+    let flat = CuttingTool::new(cutter("flat:6:30"), None);
+    let e = HybridCell::new(&part, CellSettings::new(flat)).unwrap_err();
+    assert!(e.to_string().contains("ball"), "{e}");
+    let ball = CuttingTool::new(cutter("ball:6:30"), None);
+    for bad in [
+        CellSettings {
+            layer_height: 0.0,
+            ..CellSettings::new(ball)
+        },
+        CellSettings {
+            finish_every: 0,
+            ..CellSettings::new(ball)
+        },
+        CellSettings {
+            allowance: f64::NAN,
+            ..CellSettings::new(ball)
+        },
+    ] {
+        assert!(HybridCell::new(&part, bad).is_err());
+    }
+}
