@@ -208,15 +208,7 @@ impl CollisionModel {
         settings: &CheckSettings,
     ) -> Result<Vec<MoveVerdict>> {
         self.require_reach(tool)?;
-        if let Some(i) = moves
-            .iter()
-            .position(|(p, q)| !q.is_finite() || (*q - p.tip).length() == 0.0)
-        {
-            return Err(Error::param(
-                "move",
-                format!("move {i} has zero length or a non-finite end"),
-            ));
-        }
+        crate::removal::require_moves(moves)?;
         Ok(moves
             .par_iter()
             .map(|(p, q)| levelset_cam::check_move(self, tool, p, *q, settings))

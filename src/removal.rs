@@ -53,6 +53,20 @@ impl LevelSetGrid {
     }
 }
 
+/// Every move must have a finite end and a non-zero length.
+pub(crate) fn require_moves(moves: &[(Pose, DVec3)]) -> Result<()> {
+    match moves
+        .iter()
+        .position(|(p, q)| !q.is_finite() || (*q - p.tip).length() == 0.0)
+    {
+        Some(i) => Err(Error::param(
+            "move",
+            format!("move {i} has zero length or a non-finite end"),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Sweeps `cutter` along `moves` through `grid`: removes or adds the swept bodies, only their
 /// parts below `clip` (axis, coordinate) when given.
 pub(crate) fn sweep(
@@ -65,15 +79,7 @@ pub(crate) fn sweep(
     if u32::try_from(moves.len()).is_err() {
         return Err(Error::param("moves", "more than 2^32 moves in one call"));
     }
-    if let Some(i) = moves
-        .iter()
-        .position(|(p, q)| !q.is_finite() || (*q - p.tip).length() == 0.0)
-    {
-        return Err(Error::param(
-            "move",
-            format!("move {i} has zero length or a non-finite end"),
-        ));
-    }
+    require_moves(moves)?;
     if moves.is_empty() {
         return Ok(Removal {
             volume: 0.0,

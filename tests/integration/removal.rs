@@ -249,15 +249,15 @@ fn a_hybrid_cell_refuses_what_it_cannot_finish() {
     for bad in [
         CellSettings {
             layer_height: 0.0,
-            ..CellSettings::new(ball)
+            ..CellSettings::new(ball.clone())
         },
         CellSettings {
             finish_every: 0,
-            ..CellSettings::new(ball)
+            ..CellSettings::new(ball.clone())
         },
         CellSettings {
             allowance: f64::NAN,
-            ..CellSettings::new(ball)
+            ..CellSettings::new(ball.clone())
         },
     ] {
         assert!(HybridCell::new(&part, bad).is_err());
