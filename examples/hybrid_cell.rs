@@ -2,14 +2,15 @@
 //! finish the built surfaces every few layers (paths, checks with tool and holder, avoidance,
 //! removal), deposit on the machined part, and compare the result with the design.
 //!
-//! `cargo run --release --example hybrid_cell [OUT_DIR]` (default `hybrid-cell-out`).
+//! `cargo run --release --example hybrid_cell [OUT_DIR] [VOXEL_MM]` (default `hybrid-cell-out`,
+//! 0.2 mm).
 
 use std::time::Instant;
 
 use levelset_grid::output::{slices_svg, write_atomically, SvgOptions};
 use levelset_grid::{
     Axis, CellSettings, CollisionModel, CuttingTool, HybridCell, LayerPlan, LevelSetGrid,
-    MeshSettings, SliceSettings, COLLISION_MARGIN,
+    MeshSettings, SliceSettings,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -17,18 +18,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .unwrap_or_else(|| "hybrid-cell-out".into());
     std::fs::create_dir_all(&out)?;
-    let h = 0.2;
+    let h: f64 = match std::env::args().nth(2) {
+        Some(v) => v.parse()?,
+        None => 0.2,
+    };
     let tool = CuttingTool::new("ball:6:30".parse()?, Some("20:40".parse()?));
     let t = Instant::now();
     let design = LevelSetGrid::demo_part(h)?;
-    // Distances for the checks: the cutter's radius in the fine grid, the holder's sphere in a
-    // 1 mm one (the part's primitives built with wide bands: closer to the true distances than
-    // a narrow band widened by fast sweeping, which reads 0.02 mm short inside the holes).
-    let fine_band = ((tool.cutter.radius() + COLLISION_MARGIN) / h).ceil() + 1.0;
-    let fine = LevelSetGrid::demo_part_with_band(h, fine_band)?;
-    let coarse = LevelSetGrid::demo_part_with_band(1.0, 26.0)?;
-    let model = CollisionModel::from_grids(&fine, Some(&coarse))?;
-    drop((fine, coarse));
+    let model = CollisionModel::for_demo_part(&tool, h)?;
     let mut cell = HybridCell::new(&design, CellSettings::new(tool))?;
     println!(
         "design and collision grids in {:.2} s",

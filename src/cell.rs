@@ -15,6 +15,31 @@ use crate::{
 /// and far below a voxel.
 const FINISH_GAP: f64 = 0.01;
 
+/// Drops the points that lie on the straight line between their neighbours (within 1 µm):
+/// a straight wall's pass becomes one move instead of one per contour point.
+fn merge_collinear(points: &[DVec3]) -> Vec<DVec3> {
+    let mut out: Vec<DVec3> = Vec::with_capacity(points.len());
+    for &p in points {
+        while out.len() >= 2 {
+            let (a, b) = (out[out.len() - 2], out[out.len() - 1]);
+            let ab = p - a;
+            let len2 = ab.length_squared();
+            let t = if len2 > 0.0 {
+                (b - a).dot(ab) / len2
+            } else {
+                -1.0
+            };
+            if (0.0..=1.0).contains(&t) && (a + t * ab - b).length() < 1e-3 {
+                out.pop();
+            } else {
+                break;
+            }
+        }
+        out.push(p);
+    }
+    out
+}
+
 /// Spacing of the drop-cutter points along a finishing line, mm.
 const DROP_SPACING: f64 = 0.25;
 
@@ -92,7 +117,8 @@ pub struct CellRound {
     pub paths: usize,
     /// Straight tool moves swept after avoidance.
     pub moves: usize,
-    /// Planned moves that collided (tool or holder against the design part) and were lifted.
+    /// Planned poses or moves that collided (tool or holder against the design): wall passes
+    /// are cut there (the drop-cutter lines finish those places), drop-cutter lines lifted.
     pub colliding_moves: usize,
     /// Moves replaced by a retract to the safe height.
     pub retracts: usize,
@@ -274,7 +300,7 @@ impl HybridCell {
         walls.to = Some(front);
         // No simplification: at a corner it keeps the corner's blended normal and drops the
         // flat face's exact ones beside it, and the ball then misses the face near the corner.
-        let mut planned: Vec<Vec<DVec3>> = Vec::new();
+        let mut wall_paths: Vec<Vec<DVec3>> = Vec::new();
         for layer in self.design.surface_paths(&walls, None)? {
             for path in layer.paths {
                 let mut points: Vec<(DVec3, DVec3)> =
@@ -288,7 +314,7 @@ impl HybridCell {
                     .map(|(p, n)| p + (r + FINISH_GAP) * n - r * DVec3::Z)
                     .collect();
                 if tips.len() > 1 {
-                    planned.push(tips);
+                    wall_paths.push(tips);
                 }
             }
         }
@@ -306,6 +332,7 @@ impl HybridCell {
             })
             .collect();
         let drops = model.drop(&s.tool, &xy, self.top + 1.0, lo.z - r, &s.check)?;
+        let mut planned: Vec<Vec<DVec3>> = Vec::new();
         for line in drops.chunks(ny) {
             let mut run = Vec::new();
             for d in line {
@@ -328,16 +355,50 @@ impl HybridCell {
         let avoid = AvoidSettings::new(s.clearance, safe);
         let mut moves = Vec::new();
         let (mut colliding, mut retracts) = (0, 0);
-        for path in &planned {
-            let out = model.avoid(&s.tool, path, DVec3::Z, &s.check, &avoid)?;
-            colliding += out.colliding_moves;
-            retracts += out.retracts;
-            for w in out.points.windows(2) {
+        let mut push = |points: &[DVec3]| -> Result<()> {
+            let points = merge_collinear(points);
+            for w in points.windows(2) {
                 if w[0] != w[1] {
                     moves.push((Pose::new(w[0], DVec3::Z)?, w[1]));
                 }
             }
+            Ok(())
+        };
+        // Wall passes are cut where a pose collides (a concave corner: the drop-cutter lines
+        // finish there), checked in one batch.
+        let poses = wall_paths
+            .iter()
+            .flatten()
+            .map(|p| Pose::new(*p, DVec3::Z))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let verdicts = model.check(&s.tool, &poses, &s.check)?;
+        let mut verdict = verdicts.iter();
+        for path in &wall_paths {
+            let mut run = Vec::new();
+            for (p, v) in path.iter().zip(verdict.by_ref()) {
+                if v.collides {
+                    colliding += 1;
+                    if run.len() > 1 {
+                        push(&run)?;
+                    }
+                    run.clear();
+                } else {
+                    run.push(*p);
+                }
+            }
+            if run.len() > 1 {
+                push(&run)?;
+            }
         }
+        // Drop-cutter lines are gouge-free by construction: avoidance only lifts what the
+        // holder or a line between two samples would hit.
+        for path in &planned {
+            let out = model.avoid(&s.tool, path, DVec3::Z, &s.check, &avoid)?;
+            colliding += out.colliding_moves;
+            retracts += out.retracts;
+            push(&out.points)?;
+        }
+        let planned_count = wall_paths.len() + planned.len();
         times.avoid += t.elapsed();
 
         let t = Instant::now();
@@ -345,7 +406,7 @@ impl HybridCell {
         times.remove += t.elapsed();
         Ok(CellRound {
             front,
-            paths: planned.len(),
+            paths: planned_count,
             moves: moves.len(),
             colliding_moves: colliding,
             retracts,

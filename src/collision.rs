@@ -117,6 +117,22 @@ impl CollisionModel {
         Ok(model)
     }
 
+    /// The model of the built-in [demo part](LevelSetGrid::demo_part) for `tool`: its
+    /// primitives built with bands reaching the cutter (fine grid, voxel `h`) and the holder
+    /// (1 mm grid). A CSG keeps true distances there, through the holes too, where a narrow
+    /// band widened by fast sweeping would read about 0.02 mm short.
+    ///
+    /// # Errors
+    /// As [`LevelSetGrid::demo_part_with_band`].
+    pub fn for_demo_part(tool: &CuttingTool, h: f64) -> Result<Self> {
+        let fine =
+            LevelSetGrid::demo_part_with_band(h, f64::from(band_needed(tool.cutter.radius(), h)))?;
+        let hc = (5.0 * h).max(1.0);
+        let coarse =
+            LevelSetGrid::demo_part_with_band(hc, f64::from(band_needed(coarse_reach(tool), hc)))?;
+        Self::from_grids(&fine, Some(&coarse))
+    }
+
     /// A model over existing grids (the coarse one optional), e.g. a partial part's.
     ///
     /// # Errors

@@ -8,9 +8,10 @@ use std::time::Instant;
 use clap::Args;
 use glam::{DVec2, DVec3};
 use levelset_grid::levelset_cam::{AvoidSettings, CheckSettings, Part};
+use levelset_grid::output::{self, SvgOptions};
 use levelset_grid::{
-    Axis, BuildState, CollisionModel, CollisionSettings, Cutter, CuttingTool, LevelSetGrid, Pose,
-    StockShape,
+    Axis, BuildState, CellSettings, CollisionModel, CollisionSettings, Cutter, CuttingTool,
+    HybridCell, LayerPlan, LevelSetGrid, MeshSettings, Pose, SliceSettings, StockShape,
 };
 
 use crate::{bar, kind, lib, load, read_mesh, BuildArgs, CliResult, Kind};
@@ -501,6 +502,87 @@ pub fn cmd_remove(a: &RemoveArgs) -> CliResult<()> {
     )?;
     if let Some(out) = &a.out {
         m.grid.write_vdb(out).map_err(lib)?;
+    }
+    Ok(())
+}
+
+/// `lsg demo`'s hybrid cell: the demo part deposited with a 0.4 mm allowance and finished
+/// every 6 mm (0.3 mm voxels, 0.75 mm stepover, `ball:6:30` with a `20:40` holder), its
+/// volume against the design, SVG sections per round, an STL of the result and the time per
+/// stage.
+pub fn demo_cell(out: &Path) -> CliResult<()> {
+    let h = 0.3;
+    let t = Instant::now();
+    let tool = CuttingTool::new(
+        "ball:6:30".parse().map_err(|e| format!("{e}"))?,
+        Some("20:40".parse().map_err(|e| format!("{e}"))?),
+    );
+    let design = LevelSetGrid::demo_part(h).map_err(lib)?;
+    let model = CollisionModel::for_demo_part(&tool, h).map_err(lib)?;
+    let mut settings = CellSettings::new(tool);
+    settings.stepover = 0.75;
+    settings.finish_every = 20;
+    let mut cell = HybridCell::new(&design, settings).map_err(lib)?;
+    let setup = t.elapsed();
+    say!("hybrid cell ({h} mm voxels): deposit 0.3 mm layers with 0.4 mm allowance, finish every 6 mm")?;
+    let mut pictures = Vec::new();
+    let mut lines = Vec::new();
+    let report = cell
+        .run(&model, |round, state| {
+            lines.push(format!(
+                "  front {:5.2} mm: {:4} paths, {:5} moves ({} colliding), removed {:7.2} mm3, volume {:8.1} mm3",
+                round.front, round.paths, round.moves, round.colliding_moves, round.removed, round.volume
+            ));
+            let mut plan = SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(1.5));
+            plan.extent = Some((0.0, round.front));
+            pictures.push(state.partial().slice(&plan, None));
+        })
+        .map_err(lib)?;
+    for l in &lines {
+        say!("{l}")?;
+    }
+    for (i, layers) in pictures.into_iter().enumerate() {
+        let layers = layers.map_err(lib)?;
+        let svg = output::slices_svg(Axis::Z, &layers, &SvgOptions::default());
+        let path = out.join(format!("cell-round-{i}.svg"));
+        output::write_atomically(&path, |w| {
+            w.write_all(svg.as_bytes())
+                .map_err(|source| levelset_grid::Error::Io {
+                    path: path.clone(),
+                    source,
+                })
+        })
+        .map_err(lib)?;
+    }
+    let stl = out.join("cell-finished.stl");
+    let t_mesh = Instant::now();
+    cell.workpiece()
+        .partial()
+        .to_mesh(&MeshSettings::default())
+        .and_then(|m| m.write_to_path(&stl))
+        .map_err(lib)?;
+    let mesh_time = t_mesh.elapsed();
+    let err = 100.0 * (report.final_volume - report.design_volume) / report.design_volume;
+    say!(
+        "  finished {:.1} mm3 against the design's {:.1} mm3 ({err:+.2} %; the blank was {:.1} mm3)",
+        report.final_volume, report.design_volume, report.blank_volume
+    )?;
+    let s = |d: std::time::Duration| format!("{:.2} s", d.as_secs_f64());
+    print_stage_times(&[
+        ("grids", s(setup)),
+        ("deposits", s(report.times.deposit)),
+        ("paths", s(report.times.paths)),
+        ("checks, avoidance", s(report.times.avoid)),
+        ("removal", s(report.times.remove)),
+        ("mesh", s(mesh_time)),
+    ])?;
+    say!("wrote {} and cell-round-*.svg", stl.display())?;
+    Ok(())
+}
+
+fn print_stage_times(rows: &[(&str, String)]) -> CliResult<()> {
+    for (name, v) in rows {
+        say!("  {name:<18} {v}")?;
     }
     Ok(())
 }

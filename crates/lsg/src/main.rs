@@ -674,6 +674,7 @@ fn cmd_demo(out: &Path) -> CliResult<()> {
     .map_err(lib)?;
     say!("wrote {}", svg.display())?;
     paths::demo_paths(&grid, out)?;
+    hybrid::demo_cell(out)?;
     Ok(())
 }
 

@@ -172,6 +172,22 @@ fn demo_writes_its_files() {
     // The .vdb reads back.
     let info = lsg_ok(&["info", dir.join("demo.vdb").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&info.stdout).contains("demo_part"));
+    // The hybrid cell: the finished part within 1 % of the design, a closed STL, a picture of
+    // every round.
+    let line = text
+        .lines()
+        .find(|l| l.contains("against the design's"))
+        .unwrap_or_else(|| panic!("no cell result in {text}"));
+    let percent: f64 = line
+        .split('(')
+        .nth(1)
+        .and_then(|t| t.split(" %").next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(percent.abs() < 1.0, "{line}");
+    let stl = TriangleMesh::from_path(dir.join("cell-finished.stl")).unwrap();
+    assert!(stl.is_closed());
+    assert!(dir.join("cell-round-0.svg").is_file());
 }
 
 #[test]
