@@ -1,5 +1,6 @@
 //! Material removal: a 6 mm ball pass 1.5 mm deep through a 40 mm box (0.2 mm voxels), swept
-//! move by move, as one batch of 1 mm moves, and as one long move; and 10 passes 2 mm below
+//! move by move, as one batch of 1 mm moves, as one long move, and by OpenVDB's particle
+//! route (particlesToSdf + csgDifference) side by side; and 10 passes 2 mm below
 //! the top of featuretype when the models are present.
 
 use std::hint::black_box;
@@ -7,7 +8,7 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use glam::DVec3;
-use levelset_grid::{BuildSettings, Cutter, LevelSetGrid, Pose, TriangleMesh};
+use levelset_grid::{reference, BuildSettings, Cutter, LevelSetGrid, Pose, TriangleMesh};
 
 fn pass(y: f64, z: f64, x0: f64, x1: f64, pieces: usize) -> Vec<(Pose, DVec3)> {
     let x = |i: usize| x0 + (x1 - x0) * i as f64 / pieces as f64;
@@ -49,6 +50,18 @@ fn bench(c: &mut Criterion) {
         b.iter_batched_ref(
             || stock.try_clone().unwrap(),
             |grid| black_box(grid.remove_swept(&ball, &long).unwrap()),
+            BatchSize::LargeInput,
+        )
+    });
+    // OpenVDB's particle route: spheres along the ball's centre every half voxel, rasterized
+    // and subtracted (the ball only; the shank stays above the box here).
+    let centres: Vec<DVec3> = (0..=500)
+        .map(|i| DVec3::new(-25.0 + 0.1 * f64::from(i), 0.0, 21.5))
+        .collect();
+    g.bench_function("particle sweep (particlesToSdf + csgDifference)", |b| {
+        b.iter_batched_ref(
+            || stock.try_clone().unwrap(),
+            |grid| reference::remove_by_particles(grid, 3.0, &centres).unwrap(),
             BatchSize::LargeInput,
         )
     });

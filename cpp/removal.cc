@@ -6,6 +6,8 @@
 #include "levelset-grid/cpp/grid_impl.h"
 #include "levelset-grid/src/ffi.rs.h"
 
+#include <openvdb/tools/Composite.h>
+#include <openvdb/tools/ParticlesToLevelSet.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -311,6 +313,33 @@ Removal sweep_tool(Grid &g, rust::Slice<const BodyPart> body_in,
             acc.addTile(1, jobs[j].leaf->origin(), v[0], false);
     }
     return result;
+}
+
+namespace {
+// Spheres of one radius, as OpenVDB's ParticlesToLevelSet reads them.
+struct Spheres {
+    using PosType = openvdb::Vec3R;
+    std::vector<openvdb::Vec3R> centres;
+    double radius;
+    size_t size() const { return centres.size(); }
+    void getPos(size_t n, openvdb::Vec3R &xyz) const { xyz = centres[n]; }
+    void getPosRad(size_t n, openvdb::Vec3R &xyz, openvdb::Real &r) const {
+        xyz = centres[n];
+        r = radius;
+    }
+};
+}  // namespace
+
+void particle_difference(Grid &g, double radius, rust::Slice<const Point3> centres) {
+    const FloatGrid &src = G(g);
+    require(radius > 0 && std::isfinite(radius), "particle radius");
+    Spheres spheres{{}, radius};
+    for (const Point3 &p : centres) spheres.centres.emplace_back(p.x, p.y, p.z);
+    FloatGrid::Ptr tool = FloatGrid::create(src.background());
+    tool->setTransform(src.transform().copy());
+    tool->setGridClass(openvdb::GRID_LEVEL_SET);
+    openvdb::tools::particlesToSdf(spheres, *tool);
+    openvdb::tools::csgDifference(modify(g), *tool);
 }
 
 }  // namespace levelset_grid

@@ -289,6 +289,9 @@ pub(crate) mod bridge {
             op: SweepOp,
             clip: Clip,
         ) -> Result<Removal>;
+        /// OpenVDB's particle route (a reference): spheres of `radius` at `centres` by
+        /// particlesToSdf, then csgDifference.
+        fn particle_difference(g: Pin<&mut Grid>, radius: f64, centres: &[Point3]) -> Result<()>;
 
         include!("levelset-grid/cpp/surface_mesh.h");
         /// A triangle mesh of a grid's iso surface, owned through a private implementation.

@@ -2,7 +2,7 @@
 //! benchmarks compare the wrapper against. Not for production use: they do no validation.
 
 use crate::ffi::bridge;
-use crate::{LevelSetGrid, Result, TriangleMesh};
+use crate::{DVec3, LevelSetGrid, Result, TriangleMesh};
 
 /// `openvdb::tools::meshToLevelSet<FloatGrid>(transform(h), points, triangles, half_width)`,
 /// exactly as a C++ user would call it (points and triangles copied into std::vectors).
@@ -17,4 +17,20 @@ pub fn mesh_to_level_set(
         voxel_size,
         half_width,
     ))
+}
+
+/// OpenVDB's particle route to removal, for comparison with
+/// [`LevelSetGrid::remove_swept`]: spheres of `radius` at `centres` (world units) rasterized by
+/// `tools::particlesToSdf`, then `tools::csgDifference` from `grid`. A ball end's pass is spheres along its centre's path, a voxel or less
+/// apart; the shank is not modelled.
+pub fn remove_by_particles(grid: &mut LevelSetGrid, radius: f64, centres: &[DVec3]) -> Result<()> {
+    let c: Vec<bridge::Point3> = centres
+        .iter()
+        .map(|p| bridge::Point3 {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        })
+        .collect();
+    bridge::particle_difference(grid.inner.pin_mut(), radius, &c).map_err(crate::Error::from_cxx)
 }

@@ -263,3 +263,18 @@ fn a_hybrid_cell_refuses_what_it_cannot_finish() {
         assert!(HybridCell::new(&part, bad).is_err());
     }
 }
+
+#[test]
+fn the_particle_route_removes_about_the_same_groove() {
+    // OpenVDB's spheres along the ball's centre, every half voxel: a reference for the benches.
+    let mut g = stock();
+    let before = g.measure().unwrap().volume;
+    let centres: Vec<DVec3> = (0..=500)
+        .map(|i| DVec3::new(-25.0 + 0.1 * f64::from(i), 0.0, 21.5))
+        .collect();
+    levelset_grid::reference::remove_by_particles(&mut g, 3.0, &centres).unwrap();
+    let removed = before - g.measure().unwrap().volume;
+    let (r, d): (f64, f64) = (3.0, 1.5);
+    let segment = r * r * ((r - d) / r).acos() - (r - d) * (2.0 * r * d - d * d).sqrt();
+    close(removed, segment * 40.0, 0.05, "particles");
+}
