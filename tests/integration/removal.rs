@@ -278,3 +278,41 @@ fn the_particle_route_removes_about_the_same_groove() {
     let segment = r * r * ((r - d) / r).acos() - (r - d) * (2.0 * r * d - d * d).sqrt();
     close(removed, segment * 40.0, 0.05, "particles");
 }
+
+#[test]
+fn a_machined_grid_paths_checks_and_round_trips_through_vdb() {
+    use levelset_grid::levelset_cam::CheckSettings;
+    use levelset_grid::{Axis, CollisionModel, CuttingTool, LayerPlan, PathSettings, Tool};
+    let mut g = stock();
+    removed(&mut g, "ball:6:30", &pass(18.5, 1));
+    // Paths across the groove dip to its floor.
+    let tool = Tool::new(DVec3::Z, 89.0).unwrap();
+    let mut s = PathSettings::new(Axis::X, LayerPlan::Positions(vec![0.1]), tool);
+    s.zigzag = false;
+    let layers = g.surface_paths(&s, None).unwrap();
+    let lowest = layers[0]
+        .paths
+        .iter()
+        .flat_map(|p| &p.points)
+        .map(|p| p.z)
+        .fold(f64::MAX, f64::min);
+    assert!((lowest - 18.5).abs() < 0.02, "{lowest}");
+    // Checks on it (band widened by fast sweeping): the cutting ball 0.5 mm above the groove
+    // it cut is clear, 0.2 mm into its floor it is not. (Closer above, the CSG's values near
+    // the groove's sharp rims are lower bounds, about 0.07 mm short: conservative.)
+    let model = CollisionModel::from_grids(&g.widened(21.0).unwrap(), None).unwrap();
+    let ball = CuttingTool::new(cutter("ball:6:30"), None);
+    let poses = [
+        levelset_grid::Pose::new(DVec3::new(0.0, 0.0, 19.0), DVec3::Z).unwrap(),
+        levelset_grid::Pose::new(DVec3::new(0.0, 0.0, 18.3), DVec3::Z).unwrap(),
+    ];
+    let v = model
+        .check(&ball, &poses, &CheckSettings::default())
+        .unwrap();
+    assert!(!v[0].collides && v[1].collides, "{v:?}");
+    let path = std::env::temp_dir().join(format!("machined-{}.vdb", std::process::id()));
+    g.write_vdb(&path).unwrap();
+    let back = LevelSetGrid::read_vdb(&path, None).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert!(back.identical(&g));
+}

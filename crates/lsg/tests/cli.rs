@@ -650,6 +650,25 @@ fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
         .unwrap();
     assert!((v - 1.5 * exact).abs() < 0.02 * 1.5 * exact, "{text}");
     assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    // A stock that misses part of the model: machined all the same, with a warning.
+    let small = dir.join("small.stl");
+    write_stl(
+        &TriangleMesh::cylinder(Vec3::ZERO, 3.0, 11.0, 32).unwrap(),
+        &small,
+    );
+    let out = lsg_ok(&[
+        "remove",
+        s,
+        "--tool",
+        "flat:4:20",
+        "--moves",
+        m,
+        "--stock",
+        small.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not contain the model"));
+    // A cutter without a body is refused.
+    assert_one_line_error(&lsg(&["remove", s, "--tool", "ball:0", "--moves", m]));
     // Bad moves: one line naming the file's line, nothing written.
     let bad = dir.join("bad.vdb");
     for body in [
