@@ -544,15 +544,7 @@ pub fn demo_cell(out: &Path) -> CliResult<()> {
     for (i, layers) in pictures.into_iter().enumerate() {
         let layers = layers.map_err(lib)?;
         let svg = output::slices_svg(Axis::Z, &layers, &SvgOptions::default());
-        let path = out.join(format!("cell-round-{i}.svg"));
-        output::write_atomically(&path, |w| {
-            w.write_all(svg.as_bytes())
-                .map_err(|source| levelset_grid::Error::Io {
-                    path: path.clone(),
-                    source,
-                })
-        })
-        .map_err(lib)?;
+        crate::write_text(&out.join(format!("cell-round-{i}.svg")), &svg)?;
     }
     let stl = out.join("cell-finished.stl");
     let t_mesh = Instant::now();

@@ -605,6 +605,18 @@ fn cmd_slice(a: &SliceArgs) -> CliResult<()> {
     }
 }
 
+/// Writes `text` to `path` atomically (the demo's pictures).
+fn write_text(path: &Path, text: &str) -> CliResult<()> {
+    output::write_atomically(path, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|source| levelset_grid::Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+    })
+    .map_err(lib)
+}
+
 fn cmd_demo(out: &Path) -> CliResult<()> {
     let h = 0.2;
     say!("lsg demo: 60 x 40 x 8 mm plate, 4 through-holes of 8 mm, dome of radius 14 mm; voxel size {h} mm")?;
@@ -664,14 +676,7 @@ fn cmd_demo(out: &Path) -> CliResult<()> {
             ..SvgOptions::default()
         },
     );
-    output::write_atomically(&svg, |w| {
-        w.write_all(pic.as_bytes())
-            .map_err(|source| levelset_grid::Error::Io {
-                path: svg.clone(),
-                source,
-            })
-    })
-    .map_err(lib)?;
+    write_text(&svg, &pic)?;
     say!("wrote {}", svg.display())?;
     paths::demo_paths(&grid, out)?;
     hybrid::demo_cell(out)?;

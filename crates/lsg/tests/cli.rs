@@ -615,14 +615,27 @@ fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
     let out_vdb = dir.join("machined.vdb");
     let (s, o) = (stl.to_str().unwrap(), out_vdb.to_str().unwrap());
     let m = moves.to_str().unwrap();
-    let out = lsg_ok(&["remove", s, "--tool", "flat:4:20", "--moves", m, "-o", o]);
+    let remove = |extra: &[&str]| {
+        let mut args = vec!["remove", s, "--tool", "flat:4:20", "--moves", m];
+        args.extend_from_slice(extra);
+        lsg(&args)
+    };
+    // `removed volume V mm3 (...)` on stdout.
+    let removed = |out: &Output| -> f64 {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.strip_prefix("removed volume ")
+            .and_then(|t| t.split_whitespace().next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("{text}"))
+    };
+    let out = remove(&["-o", o]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("removed 1 moves in"));
-    let text = String::from_utf8_lossy(&out.stdout);
-    let v: f64 = text
-        .strip_prefix("removed volume ")
-        .and_then(|t| t.split_whitespace().next())
-        .and_then(|t| t.parse().ok())
-        .unwrap_or_else(|| panic!("{text}"));
+    let v = removed(&out);
     let exact = std::f64::consts::PI * 8.0;
     assert!((v - exact).abs() < 0.01 * exact, "{v} vs {exact}");
     // The machined grid reads back with the hole: its floor at z = 8 on the axis.
@@ -632,40 +645,16 @@ fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
     assert!(info["volume_mm3"].as_f64().unwrap() < whole - 0.9 * exact);
     // On a box stock 1 mm around the cylinder (top at z = 11, as far as the grid's surface
     // extent resolves it: within a fifth of a voxel) the hole is 3 mm deep.
-    let out = lsg_ok(&[
-        "remove",
-        s,
-        "--tool",
-        "flat:4:20",
-        "--moves",
-        m,
-        "--stock",
-        "box:1",
-    ]);
-    let text = String::from_utf8_lossy(&out.stdout);
-    let v: f64 = text
-        .split_whitespace()
-        .nth(2)
-        .and_then(|t| t.parse().ok())
-        .unwrap();
-    assert!((v - 1.5 * exact).abs() < 0.02 * 1.5 * exact, "{text}");
+    let out = remove(&["--stock", "box:1"]);
+    let v = removed(&out);
+    assert!((v - 1.5 * exact).abs() < 0.02 * 1.5 * exact, "{v}");
     assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
     // A stock that misses part of the model: machined all the same, with a warning.
     let small = dir.join("small.stl");
-    write_stl(
-        &TriangleMesh::cylinder(Vec3::ZERO, 3.0, 11.0, 32).unwrap(),
-        &small,
-    );
-    let out = lsg_ok(&[
-        "remove",
-        s,
-        "--tool",
-        "flat:4:20",
-        "--moves",
-        m,
-        "--stock",
-        small.to_str().unwrap(),
-    ]);
+    let cylinder = TriangleMesh::cylinder(Vec3::ZERO, 3.0, 11.0, 32).unwrap();
+    write_stl(&cylinder, &small);
+    let out = remove(&["--stock", small.to_str().unwrap()]);
+    removed(&out);
     assert!(String::from_utf8_lossy(&out.stderr).contains("does not contain the model"));
     // A cutter without a body is refused.
     assert_one_line_error(&lsg(&["remove", s, "--tool", "ball:0", "--moves", m]));
@@ -676,16 +665,7 @@ fn remove_prints_the_removed_volume_and_writes_the_machined_grid() {
         "x0,y0,z0,x1,y1,z1\n0,0,nan,0,0,8\n",
     ] {
         std::fs::write(&moves, body).unwrap();
-        let out = lsg(&[
-            "remove",
-            s,
-            "--tool",
-            "flat:4:20",
-            "--moves",
-            m,
-            "-o",
-            bad.to_str().unwrap(),
-        ]);
+        let out = remove(&["-o", bad.to_str().unwrap()]);
         assert_one_line_error(&out);
         assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
         assert!(!bad.exists());
