@@ -138,8 +138,14 @@ fn main() {
         .flag("-ffp-contract=off")
         .flag_if_supported("-Wno-deprecated-declarations")
         .flag_if_supported("-Wno-unused-parameter")
-        .opt_level(3)
-        .compile("levelset_grid_shim");
+        .opt_level(3);
+    // The AVX-512 kernels are built with GCC only; the tests ask whether runtime detection
+    // must find them.
+    let compiler = build.get_compiler();
+    if compiler.is_like_gnu() && !compiler.is_like_clang() {
+        println!("cargo:rustc-env=LEVELSET_GRID_CXX_IS_GCC=1");
+    }
+    build.compile("levelset_grid_shim");
 
     for f in ["cpp", "src/ffi.rs"] {
         println!("cargo:rerun-if-changed={f}");

@@ -34,7 +34,9 @@ fn build(c: &mut Criterion) {
         let settings = BuildSettings::new(H);
         // Same grid both ways, or the comparison means nothing.
         let ours = LevelSetGrid::from_mesh(&mesh, &settings).unwrap();
-        assert!(ours.identical(&reference::mesh_to_level_set(&mesh, H, 3.0).unwrap()));
+        assert!(ours
+            .identical(&reference::mesh_to_level_set(&mesh, H, 3.0).unwrap())
+            .unwrap());
         eprintln!(
             "{name}: {} triangles, {} active voxels",
             mesh.triangle_count(),

@@ -34,7 +34,7 @@ fn cases() -> Vec<(&'static str, LevelSetGrid, Axis, i32)> {
             continue;
         };
         let g = LevelSetGrid::from_mesh(&m, &BuildSettings::new(H)).expect(file);
-        let b = g.index_bbox().expect("non-empty");
+        let b = g.index_bbox().unwrap().expect("non-empty");
         let a = axis.index();
         out.push((name, g, axis, (b.min[a] + b.max[a]) / 2));
     }
@@ -114,7 +114,7 @@ fn whole_part(c: &mut Criterion) {
         let Some(m) = mesh(file, scale) else { continue };
         let settings = BuildSettings::new(H);
         let g = LevelSetGrid::from_mesh(&m, &settings).unwrap();
-        let b = g.index_bbox().unwrap();
+        let b = g.index_bbox().unwrap().unwrap();
         let positions: Vec<f64> = (b.min.z..=b.max.z).map(|k| f64::from(k) * H).collect();
         let mut group = c.benchmark_group(format!("part/{name}"));
         group

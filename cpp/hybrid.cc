@@ -218,7 +218,7 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, const Gr
 }
 
 void deposit_bead(Grid &partial, const Grid &part, Grid &beads, const Grid &removed, const Grid &base,
-                  GridAxis axis, double front, rust::Slice<const double> polyline, double width,
+                  GridAxis axis, double front, rust::Slice<const Point3> polyline, double width,
                   double height) {
     const FloatGrid &src = G(part);
     FloatGrid &dst = modify(partial);
@@ -228,17 +228,17 @@ void deposit_bead(Grid &partial, const Grid &part, Grid &beads, const Grid &remo
     const Bounds bounds(removed, base, src);
     Bounds::Access lim = bounds.access();
     const int a = int(axis);
-    require(a >= 0 && a < 3 && polyline.size() % 3 == 0 && polyline.size() >= 6, "bead path");
+    require(a >= 0 && a < 3 && polyline.size() >= 2, "bead path");
     require(width > 0 && height > 0, "bead size");
     const int b = (a + 1) % 3, c = (a + 2) % 3;
     const float bg = src.background();
     const double h = src.voxelSize()[0];
-    const double *xyz = polyline.data();
+    const Point3 *path = polyline.data();
     auto part_acc = src.getConstAccessor();
     auto bead_acc = bead.getAccessor();
     auto out = dst.getAccessor();
-    for (size_t s = 0; s + 5 < polyline.size(); s += 3) {
-        const Vec3d p0(xyz[s], xyz[s + 1], xyz[s + 2]), p1(xyz[s + 3], xyz[s + 4], xyz[s + 5]);
+    for (size_t s = 0; s + 1 < polyline.size(); ++s) {
+        const Vec3d p0(path[s].x, path[s].y, path[s].z), p1(path[s + 1].x, path[s + 1].y, path[s + 1].z);
         // The bead: points within width/2 of the segment across the axis, and in the height
         // below the path along it (the path is the bead's top). Outside, the maximum of the
         // two distances bounds the true distance from below.

@@ -6,6 +6,7 @@
 namespace levelset_grid {
 
 struct Ijk;
+struct Point3;
 struct Tile;
 struct Measure;
 enum class GridAxis : uint8_t;
@@ -18,7 +19,7 @@ std::unique_ptr<Grid> empty_like(const Grid &g);
 void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, const Grid &removed, const Grid &base,
                     GridAxis axis, double from, double to);
 void deposit_bead(Grid &partial, const Grid &part, Grid &beads, const Grid &removed, const Grid &base,
-                  GridAxis axis, double front, rust::Slice<const double> polyline, double width,
+                  GridAxis axis, double front, rust::Slice<const Point3> polyline, double width,
                   double height);
 
 }  // namespace levelset_grid

@@ -1,6 +1,7 @@
-// The C++ side of the levelset-grid bridge. This header never includes OpenVDB: cxx needs the
-// complete type of every class Rust owns through a UniquePtr, so each class holds only a
-// pointer to a private implementation defined in levelset_grid.cc.
+// The C++ side of the levelset-grid bridge: the Grid and what grid.cc declares (construction,
+// properties, files). The other headers of cpp/ declare one .cc file each. None includes
+// OpenVDB: cxx needs the complete type of every class Rust owns through a UniquePtr, so each
+// class holds only a pointer to a private implementation.
 #pragma once
 
 #include <cstdint>
@@ -8,7 +9,6 @@
 #include <memory>
 #include <new>
 #include <string>
-#include <vector>
 
 #include "rust/cxx.h"
 
@@ -33,18 +33,12 @@ static void trycatch(Try &&func, Fail &&fail) noexcept try {
 namespace levelset_grid {
 
 struct ProgressSink;  // Rust type: progress callback and cancel flag (thread-safe)
-
-// Bulk results handed to Rust as slices: filling a rust::Vec element by element would cost
-// several FFI calls per element.
-class Buffers {
-public:
-    std::vector<int32_t> ints;
-    std::vector<float> floats;
-    size_t split = 0;  // meaning depends on the producer (documented there)
-};
-rust::Slice<const int32_t> buffer_ints(const Buffers &b);
-rust::Slice<const float> buffer_floats(const Buffers &b);
-size_t buffer_split(const Buffers &b);
+// Shared types (defined by the bridge, src/ffi.rs).
+struct Point3;
+struct MeshPoint;
+struct MeshTriangle;
+struct IndexBounds;
+enum class CsgOp : uint8_t;
 
 class Grid {
 public:
@@ -57,22 +51,20 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-// Construction
-std::unique_ptr<Grid> mesh_to_level_set(rust::Slice<const float> points,
-                                        rust::Slice<const uint32_t> triangles, double voxel_size,
-                                        float exterior_width, float interior_width,
-                                        const ProgressSink &progress);
-std::unique_ptr<Grid> reference_mesh_to_level_set(rust::Slice<const float> points,
-                                                  rust::Slice<const uint32_t> triangles,
+// Construction (grid.cc)
+std::unique_ptr<Grid> mesh_to_level_set(rust::Slice<const MeshPoint> points,
+                                        rust::Slice<const MeshTriangle> triangles,
+                                        double voxel_size, float exterior_width,
+                                        float interior_width, const ProgressSink &progress);
+std::unique_ptr<Grid> reference_mesh_to_level_set(rust::Slice<const MeshPoint> points,
+                                                  rust::Slice<const MeshTriangle> triangles,
                                                   double voxel_size, float half_width);
-std::unique_ptr<Grid> make_sphere(double radius, rust::Slice<const double> center,
-                                  double voxel_size, double half_width);
-std::unique_ptr<Grid> make_box(rust::Slice<const double> min, rust::Slice<const double> max,
-                               double voxel_size, double half_width);
-std::unique_ptr<Grid> csg(const Grid &a, const Grid &b, uint8_t op);
+std::unique_ptr<Grid> make_sphere(double radius, Point3 center, double voxel_size,
+                                  double half_width);
+std::unique_ptr<Grid> make_box(Point3 min, Point3 max, double voxel_size, double half_width);
+std::unique_ptr<Grid> csg(const Grid &a, const Grid &b, CsgOp op);
 std::unique_ptr<Grid> deep_copy(const Grid &g);
-std::unique_ptr<Grid> clip(const Grid &g, rust::Slice<const double> min,
-                           rust::Slice<const double> max);
+std::unique_ptr<Grid> clip(const Grid &g, Point3 min, Point3 max);
 
 // Properties
 double voxel_size(const Grid &g);
@@ -80,35 +72,12 @@ float background(const Grid &g);
 uint64_t active_voxel_count(const Grid &g);
 uint64_t leaf_count(const Grid &g);
 uint64_t memory_usage(const Grid &g);
-bool index_bbox(const Grid &g, rust::Slice<int32_t> out);
+IndexBounds index_bounds(const Grid &g);
 // Whether any value, active or inactive (tiles included), is below threshold.
 bool has_value_below(const Grid &g, float threshold);
 rust::String grid_name(const Grid &g);
 void set_grid_name(Grid &g, rust::Str name);
 bool identical(const Grid &a, const Grid &b);
-
-// Along axis: min of x + phi and max of x - phi (world units) over the active voxels inside
-// (phi < 0), in out[0], out[1]; false when no active voxel is inside.
-bool surface_extent(const Grid &g, uint8_t axis, rust::Slice<double> out);
-
-// Batched reads (one FFI crossing per batch)
-void values_at(const Grid &g, rust::Slice<const int32_t> ijk, rust::Slice<float> out);
-void sample_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
-void gradient_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> out);
-// Unit gradients (zero where the gradient is zero) and gradient magnitudes per unit length.
-void normal_world(const Grid &g, rust::Slice<const double> xyz, rust::Slice<double> normals,
-                  rust::Slice<double> magnitudes);
-// Active voxels of leaves [first_leaf, first_leaf + max_leaves): ints = i,j,k triples,
-// floats = values, split = the next leaf index.
-std::unique_ptr<Buffers> active_voxels(const Grid &g, size_t first_leaf, size_t max_leaves);
-
-// Cross-sections: the 8x8 tiles of voxel plane k, or (t > 0) of (1-t)*plane k + t*plane k+1
-// (sparse); or plane k from a clipped slab, copied densely (the paper's route)
-// ints = (tu, tv) keys of the dense tiles, then of the constant tiles; split = number of dense
-// tiles; floats = 64 values per dense tile (u fastest), then one per constant tile.
-std::unique_ptr<Buffers> section_tiles(const Grid &g, uint8_t axis, int32_t k, double t);
-// ints = umin, vmin, umax, vmax (empty when the slab is empty); floats = values, u fastest.
-std::unique_ptr<Buffers> dense_plane_via_clip(const Grid &g, uint8_t axis, int32_t k);
 
 // Files
 // Returns the bytes written (0 when the target cannot seek: a FIFO or device); errors carry

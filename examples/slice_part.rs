@@ -49,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // 2. Distance queries, one FFI call per batch: negative inside material.
-    let (lo, hi) = grid.world_bbox().ok_or("empty grid")?;
+    let (lo, hi) = grid.world_bbox()?.ok_or("empty grid")?;
     let centre = (lo + hi) * 0.5;
     let probes = [
         centre,

@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use crate::ffi::bridge;
+use crate::ffi::{Bead, DepositBounds, SweepOp};
 use crate::removal::sweep;
 use crate::{
     Axis, Cutter, Error, LevelSetGrid, PathLayer, PathSettings, Pose, Removal, Result, SurfacePath,
@@ -67,7 +67,7 @@ impl BuildState {
                 file: None,
                 reason: "the part grid holds no material to build".into(),
             })?;
-        let empty = || LevelSetGrid::wrap(bridge::empty_like(part.raw()));
+        let empty = || LevelSetGrid::wrap(part.inner.empty_like());
         Ok(Self {
             part: part.try_clone()?,
             partial: empty()?,
@@ -140,20 +140,15 @@ impl BuildState {
         let mut partial = if self.has_base {
             self.base.try_clone()?
         } else {
-            LevelSetGrid::wrap(bridge::empty_like(self.part.raw()))?
+            LevelSetGrid::wrap(self.part.inner.empty_like())?
         };
         if self.front.is_finite() {
-            bridge::deposit_layers(
-                partial.inner.pin_mut(),
-                self.part.raw(),
-                self.beads.raw(),
-                self.removed.raw(),
-                self.base.raw(),
-                self.grid_axis(),
-                f64::NEG_INFINITY,
-                self.front,
-            )
-            .map_err(Error::from_cxx)?;
+            partial.inner.deposit_layers(
+                &self.bounds(),
+                &self.beads.inner,
+                self.axis,
+                (f64::NEG_INFINITY, self.front),
+            )?;
         }
         self.partial = partial;
         Ok(())
@@ -183,19 +178,12 @@ impl BuildState {
     /// # Errors
     /// As [`LevelSetGrid::remove_swept`]; on any error the state is as before the call.
     pub fn remove(&mut self, cutter: &Cutter, moves: &[(Pose, DVec3)]) -> Result<Removal> {
-        let clip = Some((self.grid_axis(), self.front));
+        let clip = Some((self.axis, self.front));
         let removed = self.removed.try_clone()?;
-        sweep(&mut self.removed, cutter, moves, bridge::SweepOp::Add, clip)?;
-        let result = sweep(
-            &mut self.partial,
-            cutter,
-            moves,
-            bridge::SweepOp::Remove,
-            None,
-        )
-        .and_then(|r| {
+        sweep(&mut self.removed, cutter, moves, SweepOp::Add, clip)?;
+        let result = sweep(&mut self.partial, cutter, moves, SweepOp::Remove, None).and_then(|r| {
             if self.has_base {
-                sweep(&mut self.base, cutter, moves, bridge::SweepOp::Remove, None)?;
+                sweep(&mut self.base, cutter, moves, SweepOp::Remove, None)?;
             }
             Ok(r)
         });
@@ -223,20 +211,20 @@ impl BuildState {
         if height <= self.front {
             return Ok(());
         }
-        let axis = self.grid_axis();
-        if let Err(e) = bridge::deposit_layers(
-            self.partial.inner.pin_mut(),
-            self.part.raw(),
-            self.beads.raw(),
-            self.removed.raw(),
-            self.base.raw(),
-            axis,
-            self.front,
-            height,
+        let bounds = DepositBounds {
+            part: &self.part.inner,
+            removed: &self.removed.inner,
+            base: &self.base.inner,
+        };
+        if let Err(e) = self.partial.inner.deposit_layers(
+            &bounds,
+            &self.beads.inner,
+            self.axis,
+            (self.front, height),
         ) {
             // A deposit cut short leaves a half-updated grid: rebuild the old state.
             self.rebuild()?;
-            return Err(Error::from_cxx(e));
+            return Err(e);
         }
         self.front = height;
         Ok(())
@@ -281,28 +269,31 @@ impl BuildState {
                 format!("would visit about {voxels:.0} voxels (more than 10⁸): split it or use a larger voxel"),
             ));
         }
-        let flat: &[f64] = bytemuck::cast_slice(points);
-        let axis = self.grid_axis();
-        bridge::deposit_bead(
-            self.partial.inner.pin_mut(),
-            self.part.raw(),
-            self.beads.inner.pin_mut(),
-            self.removed.raw(),
-            self.base.raw(),
-            axis,
-            self.front,
-            flat,
+        let bounds = DepositBounds {
+            part: &self.part.inner,
+            removed: &self.removed.inner,
+            base: &self.base.inner,
+        };
+        let bead = Bead {
+            polyline: points,
             width,
             height,
+        };
+        self.partial.inner.deposit_bead(
+            &bounds,
+            &mut self.beads.inner,
+            self.axis,
+            self.front,
+            &bead,
         )
-        .map_err(Error::from_cxx)
     }
 
-    fn grid_axis(&self) -> bridge::GridAxis {
-        match self.axis {
-            Axis::X => bridge::GridAxis::X,
-            Axis::Y => bridge::GridAxis::Y,
-            Axis::Z => bridge::GridAxis::Z,
+    /// The grids a deposit is bounded by.
+    fn bounds(&self) -> DepositBounds<'_> {
+        DepositBounds {
+            part: &self.part.inner,
+            removed: &self.removed.inner,
+            base: &self.base.inner,
         }
     }
 

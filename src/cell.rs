@@ -208,7 +208,7 @@ impl HybridCell {
         // The blank sits on the build plate: no allowance below the design's bottom face.
         let grown = design.offset(settings.allowance)?;
         let (lo, hi) = grown
-            .world_bbox()
+            .world_bbox()?
             .ok_or_else(|| Error::param("design", "the design grid is empty"))?;
         let above = LevelSetGrid::cuboid(
             DVec3::new(lo.x - 1.0, lo.y - 1.0, bottom),
@@ -219,7 +219,7 @@ impl HybridCell {
         let blank = grown.intersection(&above)?;
         let r = settings.tool.cutter.radius();
         let (dlo, dhi) = design
-            .world_bbox()
+            .world_bbox()?
             .ok_or_else(|| Error::param("design", "the design grid is empty"))?;
         let footprint = (
             DVec3::new(dlo.x - r, dlo.y - r, bottom),

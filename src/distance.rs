@@ -6,7 +6,6 @@ use glam::{DVec3, IVec3};
 use levelset_cam::DistanceField;
 use rayon::prelude::*;
 
-use crate::ffi::bridge;
 use crate::{Error, ExactDistance, LevelSetGrid, Result};
 
 const OUTSIDE: u32 = u32::MAX;
@@ -56,13 +55,7 @@ impl DistanceVolume {
                 format!("a level set needs a finite positive background, got {background}"),
             ));
         }
-        let raw = grid.raw();
-        let n = grid.leaf_count() as usize;
-        let mut origins = vec![bridge::Ijk::default(); n];
-        let mut values = vec![0f32; 512 * n];
-        bridge::export_leaves(raw, &mut origins, &mut values).map_err(Error::from_cxx)?;
-        let mut tiles = vec![bridge::Tile::default(); bridge::tile_count(raw)];
-        bridge::export_tiles(raw, &mut tiles).map_err(Error::from_cxx)?;
+        let (origins, values, tiles) = grid.inner.export()?;
 
         let region = |i: i32, j: i32, k: i32| IVec3::new(i >> 3, j >> 3, k >> 3);
         let (mut lo, mut hi) = (IVec3::MAX, IVec3::MIN);

@@ -1,6 +1,15 @@
-//! The one bridge to the C++ shim in `cpp/` (private). Every function that can throw returns
-//! `Result`; the shim's `trycatch` turns any C++ exception into the `Err` message, which
-//! [`crate::Error::from_cxx`] maps onto the public error type.
+//! The one bridge to the C++ shim in `cpp/`, and the only module that calls it. The bridge
+//! itself is private; [`native`] wraps every call in safe Rust that takes and returns plain
+//! values (glam vectors, slices, the bridge's shared structs and enums) and maps the C++
+//! exceptions, which the shim's `trycatch` turns into `Err` messages, onto [`crate::Error`].
+//! Every other module works on [`NativeGrid`] and never sees a `cxx` type.
+
+mod native;
+
+pub(crate) use bridge::{BodyPart, Clip, CsgOp, GridAxis, PointKernel, SweepOp, SweptMove};
+pub(crate) use native::{
+    log_openvdb_warning, point_kernel, vector_kernels_available, Bead, DepositBounds, NativeGrid,
+};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -55,7 +64,7 @@ fn progress_report(sink: &ProgressSink, percent: i32) -> bool {
 }
 
 #[cxx::bridge(namespace = "levelset_grid")]
-pub(crate) mod bridge {
+mod bridge {
     /// A voxel index (i, j, k).
     #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
     struct Ijk {
@@ -85,6 +94,23 @@ pub(crate) mod bridge {
         x: f64,
         y: f64,
         z: f64,
+    }
+
+    /// The bounding box of a grid's active voxels, index space; `empty` when it has none.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    struct IndexBounds {
+        min: Ijk,
+        max: Ijk,
+        empty: bool,
+    }
+
+    /// The lowest and highest surface position along an axis, world units; `found` is false
+    /// when no voxel is inside material.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct Extent {
+        min: f64,
+        max: f64,
+        found: bool,
     }
 
     /// One part of a tool body in the tool frame (t along the axis from the tip): the points
@@ -129,7 +155,7 @@ pub(crate) mod bridge {
         leaves: u64,
     }
 
-    /// A vertex of a mesh made from a grid, world units.
+    /// A mesh vertex, world units (f32, as OpenVDB's mesh tools take them).
     #[derive(Debug, Clone, Copy, PartialEq, Default)]
     struct MeshPoint {
         x: f32,
@@ -152,6 +178,57 @@ pub(crate) mod bridge {
         Z = 2,
     }
 
+    /// A CSG operation of two level sets (OpenVDB's csgUnionCopy and friends).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[repr(u8)]
+    enum CsgOp {
+        /// Material of either.
+        Union = 0,
+        /// Material of both.
+        Intersection = 1,
+        /// Material of the first that is not the second's.
+        Difference = 2,
+    }
+
+    /// Which kernel a batch of point queries may use.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[repr(u8)]
+    enum PointKernel {
+        /// The AVX-512 kernel where the CPU has it and the grid a dense leaf table, else scalar.
+        Auto = 0,
+        /// The scalar kernel only.
+        Scalar = 1,
+    }
+
+    /// An 8×8 block of a section's voxel plane, by block coordinates (u, v) in the plane.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    struct TileKey {
+        u: i32,
+        v: i32,
+    }
+
+    /// A block of a section with its 64 values (u fastest), world units.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct DenseTile {
+        key: TileKey,
+        values: [f32; 64],
+    }
+
+    /// A block of a section holding one value, world units.
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct ConstantTile {
+        key: TileKey,
+        value: f32,
+    }
+
+    /// The window of a dense plane: its first sample (u, v) and its size, in voxels.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    struct PlaneWindow {
+        min: TileKey,
+        width: u32,
+        height: u32,
+    }
+
     extern "Rust" {
         type ProgressSink;
         fn progress_report(sink: &ProgressSink, percent: i32) -> bool;
@@ -162,72 +239,49 @@ pub(crate) mod bridge {
 
         /// An OpenVDB float grid (level set), owned through a private implementation.
         type Grid;
-        /// Bulk results (integers, floats, a split index) read as slices.
-        type Buffers;
 
-        fn buffer_ints(b: &Buffers) -> &[i32];
-        fn buffer_floats(b: &Buffers) -> &[f32];
-        fn buffer_split(b: &Buffers) -> usize;
-
+        /// The level set of a closed mesh (meshToVolume), bands in voxels each side.
         fn mesh_to_level_set(
-            points: &[f32],
-            triangles: &[u32],
+            points: &[MeshPoint],
+            triangles: &[MeshTriangle],
             voxel_size: f64,
             exterior_width: f32,
             interior_width: f32,
             progress: &ProgressSink,
         ) -> Result<UniquePtr<Grid>>;
+        /// OpenVDB's own tools::meshToLevelSet, for comparisons.
         fn reference_mesh_to_level_set(
-            points: &[f32],
-            triangles: &[u32],
+            points: &[MeshPoint],
+            triangles: &[MeshTriangle],
             voxel_size: f64,
             half_width: f32,
         ) -> Result<UniquePtr<Grid>>;
         fn make_sphere(
             radius: f64,
-            center: &[f64],
+            center: Point3,
             voxel_size: f64,
             half_width: f64,
         ) -> Result<UniquePtr<Grid>>;
         fn make_box(
-            min: &[f64],
-            max: &[f64],
+            min: Point3,
+            max: Point3,
             voxel_size: f64,
             half_width: f64,
         ) -> Result<UniquePtr<Grid>>;
-        fn csg(a: &Grid, b: &Grid, op: u8) -> Result<UniquePtr<Grid>>;
+        fn csg(a: &Grid, b: &Grid, op: CsgOp) -> Result<UniquePtr<Grid>>;
         fn deep_copy(g: &Grid) -> Result<UniquePtr<Grid>>;
-        fn clip(g: &Grid, min: &[f64], max: &[f64]) -> Result<UniquePtr<Grid>>;
+        fn clip(g: &Grid, min: Point3, max: Point3) -> Result<UniquePtr<Grid>>;
 
         fn voxel_size(g: &Grid) -> f64;
         fn background(g: &Grid) -> f32;
         fn active_voxel_count(g: &Grid) -> u64;
         fn leaf_count(g: &Grid) -> u64;
         fn memory_usage(g: &Grid) -> u64;
-        fn index_bbox(g: &Grid, out: &mut [i32]) -> Result<bool>;
+        fn index_bounds(g: &Grid) -> Result<IndexBounds>;
         fn has_value_below(g: &Grid, threshold: f32) -> bool;
-        fn surface_extent(g: &Grid, axis: u8, out: &mut [f64]) -> Result<bool>;
         fn grid_name(g: &Grid) -> Result<String>;
         fn set_grid_name(g: Pin<&mut Grid>, name: &str) -> Result<()>;
         fn identical(a: &Grid, b: &Grid) -> Result<bool>;
-
-        fn values_at(g: &Grid, ijk: &[i32], out: &mut [f32]) -> Result<()>;
-        fn sample_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
-        fn gradient_world(g: &Grid, xyz: &[f64], out: &mut [f64]) -> Result<()>;
-        fn normal_world(
-            g: &Grid,
-            xyz: &[f64],
-            normals: &mut [f64],
-            magnitudes: &mut [f64],
-        ) -> Result<()>;
-        fn active_voxels(
-            g: &Grid,
-            first_leaf: usize,
-            max_leaves: usize,
-        ) -> Result<UniquePtr<Buffers>>;
-
-        fn section_tiles(g: &Grid, axis: u8, k: i32, t: f64) -> Result<UniquePtr<Buffers>>;
-        fn dense_plane_via_clip(g: &Grid, axis: u8, k: i32) -> Result<UniquePtr<Buffers>>;
 
         fn write_vdb(g: &Grid, path: &str, seekable: bool) -> Result<u64>;
         fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
@@ -237,6 +291,61 @@ pub(crate) mod bridge {
         /// Moves the zero surface `distance` outward (φ − distance), in place, and narrows the
         /// band to `half_width` voxels.
         fn shift_level_set(g: Pin<&mut Grid>, distance: f64, half_width: f64) -> Result<()>;
+
+        include!("levelset-grid/cpp/query.h");
+        /// The active voxels of a run of leaves, read as slices.
+        type ActiveVoxels;
+
+        fn values_at(g: &Grid, ijk: &[Ijk], out: &mut [f32]) -> Result<()>;
+        /// Whether the AVX-512 point kernels are built in (GCC on x86-64) and this CPU runs them.
+        fn has_avx512() -> bool;
+        /// Each returns how many points the vector kernel computed.
+        fn sample_world(
+            g: &Grid,
+            points: &[Point3],
+            out: &mut [f64],
+            kernel: PointKernel,
+        ) -> Result<usize>;
+        fn gradient_world(
+            g: &Grid,
+            points: &[Point3],
+            out: &mut [Point3],
+            kernel: PointKernel,
+        ) -> Result<usize>;
+        fn normal_world(
+            g: &Grid,
+            points: &[Point3],
+            normals: &mut [Point3],
+            magnitudes: &mut [f64],
+            kernel: PointKernel,
+        ) -> Result<usize>;
+        fn surface_extent(g: &Grid, axis: GridAxis) -> Result<Extent>;
+        fn active_voxels(
+            g: &Grid,
+            first_leaf: usize,
+            max_leaves: usize,
+        ) -> Result<UniquePtr<ActiveVoxels>>;
+        fn active_ijk(a: &ActiveVoxels) -> &[Ijk];
+        fn active_values(a: &ActiveVoxels) -> &[f32];
+        fn active_next_leaf(a: &ActiveVoxels) -> usize;
+
+        include!("levelset-grid/cpp/section.h");
+        /// A voxel plane's blocks, read as slices.
+        type SectionTiles;
+        /// A voxel plane copied densely, read as a slice.
+        type DensePlane;
+
+        fn section_tiles(
+            g: &Grid,
+            axis: GridAxis,
+            k: i32,
+            t: f64,
+        ) -> Result<UniquePtr<SectionTiles>>;
+        fn dense_tiles(s: &SectionTiles) -> &[DenseTile];
+        fn constant_tiles(s: &SectionTiles) -> &[ConstantTile];
+        fn dense_plane_via_clip(g: &Grid, axis: GridAxis, k: i32) -> Result<UniquePtr<DensePlane>>;
+        fn plane_window(p: &DensePlane) -> PlaneWindow;
+        fn plane_values(p: &DensePlane) -> &[f32];
 
         include!("levelset-grid/cpp/hybrid.h");
         /// Every leaf's origin and 512 values (x-major: 64x + 8y + z), in the tree's order.
@@ -262,9 +371,9 @@ pub(crate) mod bridge {
             from: f64,
             to: f64,
         ) -> Result<()>;
-        /// Adds a bead along `polyline` (x, y, z triples; the bead's top) of `width` across
-        /// the axis and `height` along it to `beads`, and updates `partial` around it (bounded
-        /// by `removed` and `base` as in `deposit_layers`).
+        /// Adds a bead along `polyline` (the bead's top) of `width` across the axis and
+        /// `height` along it to `beads`, and updates `partial` around it (bounded by `removed`
+        /// and `base` as in `deposit_layers`).
         #[allow(clippy::too_many_arguments)]
         fn deposit_bead(
             partial: Pin<&mut Grid>,
@@ -274,7 +383,7 @@ pub(crate) mod bridge {
             base: &Grid,
             axis: GridAxis,
             front: f64,
-            polyline: &[f64],
+            polyline: &[Point3],
             width: f64,
             height: f64,
         ) -> Result<()>;
@@ -304,6 +413,18 @@ pub(crate) mod bridge {
         fn mesh_triangles(m: &SurfaceMesh) -> &[MeshTriangle];
     }
 }
+
+// SAFETY (all four): cxx lays out shared structs as `#[repr(C)]`, and these hold only numbers
+// (no padding, every bit pattern valid), so they may be reinterpreted to and from the glam
+// types of the same layout (DVec3, IVec3, Vec3, [u32; 3]) without copying.
+unsafe impl bytemuck::Zeroable for bridge::Point3 {}
+unsafe impl bytemuck::Pod for bridge::Point3 {}
+unsafe impl bytemuck::Zeroable for bridge::Ijk {}
+unsafe impl bytemuck::Pod for bridge::Ijk {}
+unsafe impl bytemuck::Zeroable for bridge::MeshPoint {}
+unsafe impl bytemuck::Pod for bridge::MeshPoint {}
+unsafe impl bytemuck::Zeroable for bridge::MeshTriangle {}
+unsafe impl bytemuck::Pod for bridge::MeshTriangle {}
 
 // SAFETY: a Grid owns its OpenVDB grid exclusively (no other handle to it exists), so moving it
 // to another thread is sound.

@@ -3,11 +3,12 @@
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use cxx::UniquePtr;
 use glam::{DVec3, IVec3};
 
-use crate::ffi::{bridge, ProgressFn, ProgressSink};
+use crate::ffi::{NativeGrid, ProgressFn, ProgressSink};
 use crate::{Error, Result, TriangleMesh};
+
+mod query;
 
 /// Default narrow-band half width in voxels (OpenVDB's `LEVEL_SET_HALF_WIDTH`).
 pub const DEFAULT_HALF_WIDTH: f32 = 3.0;
@@ -208,7 +209,7 @@ pub struct IndexBox {
 /// # Ok::<(), levelset_grid::Error>(())
 /// ```
 pub struct LevelSetGrid {
-    pub(crate) inner: UniquePtr<bridge::Grid>,
+    pub(crate) inner: NativeGrid,
 }
 
 impl std::fmt::Debug for LevelSetGrid {
@@ -221,24 +222,8 @@ impl std::fmt::Debug for LevelSetGrid {
 }
 
 impl LevelSetGrid {
-    pub(crate) fn wrap(
-        r: std::result::Result<UniquePtr<bridge::Grid>, cxx::Exception>,
-    ) -> Result<Self> {
-        let inner = r.map_err(Error::from_cxx)?;
-        if inner.is_null() {
-            return Err(Error::OpenVdb {
-                kind: "Exception".into(),
-                message: "no grid returned".into(),
-            });
-        }
-        Ok(Self { inner })
-    }
-
-    pub(crate) fn raw(&self) -> &bridge::Grid {
-        // `inner` is never null: `wrap` checks.
-        self.inner
-            .as_ref()
-            .expect("grid pointer checked at construction")
+    pub(crate) fn wrap(r: Result<NativeGrid>) -> Result<Self> {
+        r.map(|inner| Self { inner })
     }
 
     /// Builds the level set of a closed mesh with OpenVDB's meshToVolume (the routine behind
@@ -272,15 +257,12 @@ impl LevelSetGrid {
             });
         }
         check_memory(settings.estimate(mesh), settings.memory_limit)?;
-        let points: &[f32] = bytemuck::cast_slice(mesh.vertices());
-        let tris: &[u32] = bytemuck::cast_slice(mesh.triangles());
         let sink = ProgressSink::new(settings.progress.clone(), settings.cancel.clone());
-        let result = bridge::mesh_to_level_set(
-            points,
-            tris,
+        let result = NativeGrid::from_mesh(
+            mesh.vertices(),
+            mesh.triangles(),
             settings.voxel_size,
-            settings.exterior_width,
-            settings.interior_width,
+            (settings.exterior_width, settings.interior_width),
             &sink,
         );
         // OpenVDB returns the partial grid of an interrupted build without an error.
@@ -301,7 +283,10 @@ impl LevelSetGrid {
         // on the surface (about -1e-7), so "inside" needs a margin, not just a sign. Inactive
         // values count: at half width 1 the voxels inside faces on voxel planes are all
         // clamped to -background and inactive.
-        if !bridge::has_value_below(self.raw(), (-0.01 * self.voxel_size()) as f32) {
+        if !self
+            .inner
+            .has_value_below((-0.01 * self.voxel_size()) as f32)
+        {
             return invalid(
                 "OpenVDB produced a grid with no interior (no voxel inside material): the mesh is open \
                  (holes wider than ~2.5 voxels let the inside/outside fill leak) or inside-out; close \
@@ -318,18 +303,18 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
     pub fn try_clone(&self) -> Result<Self> {
-        Self::wrap(bridge::deep_copy(self.raw()))
+        Self::wrap(self.inner.deep_copy())
     }
 
     /// Voxel edge length h, world units.
     pub fn voxel_size(&self) -> f64 {
-        bridge::voxel_size(self.raw())
+        self.inner.voxel_size()
     }
 
     /// Background value: the distance (world units) carried by inactive voxels, positive
     /// outside and negated inside. For a level set built with half width w: w·h.
     pub fn background(&self) -> f32 {
-        bridge::background(self.raw())
+        self.inner.background()
     }
 
     /// Exterior narrow-band half width in voxels (background / h).
@@ -339,36 +324,42 @@ impl LevelSetGrid {
 
     /// Number of active (narrow-band) voxels.
     pub fn active_voxel_count(&self) -> u64 {
-        bridge::active_voxel_count(self.raw())
+        self.inner.active_voxel_count()
     }
 
     /// Number of leaf nodes (8×8×8 voxel blocks).
     pub fn leaf_count(&self) -> u64 {
-        bridge::leaf_count(self.raw())
+        self.inner.leaf_count()
     }
 
     /// Memory used by the grid's tree, bytes.
     pub fn memory_usage(&self) -> u64 {
-        bridge::memory_usage(self.raw())
+        self.inner.memory_usage()
     }
 
     /// Bounding box of the active voxels in index space, or `None` for an empty grid.
-    pub fn index_bbox(&self) -> Option<IndexBox> {
-        let mut b = [0i32; 6];
-        match bridge::index_bbox(self.raw(), &mut b) {
-            Ok(true) => Some(IndexBox {
-                min: IVec3::new(b[0], b[1], b[2]),
-                max: IVec3::new(b[3], b[4], b[5]),
-            }),
-            _ => None,
-        }
+    ///
+    /// # Errors
+    ///
+    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
+    pub fn index_bbox(&self) -> Result<Option<IndexBox>> {
+        Ok(self
+            .inner
+            .index_bounds()?
+            .map(|(min, max)| IndexBox { min, max }))
     }
 
-    /// Bounding box of the active voxel centres in world units `(min, max)`.
-    pub fn world_bbox(&self) -> Option<(DVec3, DVec3)> {
+    /// Bounding box of the active voxel centres in world units `(min, max)`, or `None` for an
+    /// empty grid.
+    ///
+    /// # Errors
+    ///
+    /// As [`LevelSetGrid::index_bbox`].
+    pub fn world_bbox(&self) -> Result<Option<(DVec3, DVec3)>> {
         let h = self.voxel_size();
-        self.index_bbox()
-            .map(|b| (b.min.as_dvec3() * h, b.max.as_dvec3() * h))
+        Ok(self
+            .index_bbox()?
+            .map(|b| (b.min.as_dvec3() * h, b.max.as_dvec3() * h)))
     }
 
     /// The grid's name (stored in .vdb files).
@@ -377,7 +368,7 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
     pub fn name(&self) -> Result<String> {
-        bridge::grid_name(self.raw()).map_err(Error::from_cxx)
+        self.inner.name()
     }
 
     /// Sets the grid's name.
@@ -386,89 +377,7 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
     pub fn set_name(&mut self, name: &str) -> Result<()> {
-        bridge::set_grid_name(self.inner.pin_mut(), name).map_err(Error::from_cxx)
-    }
-
-    /// Stored values at voxel indices (active or not), world units. One FFI call per batch.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
-    pub fn values_at(&self, ijk: &[IVec3]) -> Result<Vec<f32>> {
-        let mut out = vec![0f32; ijk.len()];
-        bridge::values_at(self.raw(), bytemuck::cast_slice(ijk), &mut out)
-            .map_err(Error::from_cxx)?;
-        Ok(out)
-    }
-
-    /// Trilinear samples of the distance at world points, world units: OpenVDB's
-    /// `BoxSampler`, bit for bit. Runs in parallel (TBB), one FFI call for the batch,
-    /// vectorized where the CPU has AVX-512 (as [`gradients`](Self::gradients)). A non-finite
-    /// point gives NaN.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
-    pub fn sample(&self, points: &[DVec3]) -> Result<Vec<f64>> {
-        let mut out = vec![0f64; points.len()];
-        bridge::sample_world(self.raw(), dvec3_flat(points), &mut out).map_err(Error::from_cxx)?;
-        Ok(out)
-    }
-
-    /// Gradients of the distance at world points (world frame, per unit length): central
-    /// differences of trilinear samples one voxel apart, at the point itself. Near the surface
-    /// |∇φ| ≈ 1; well below 1 means the band is too thin there. A non-finite point gives NaN.
-    ///
-    /// One FFI call for the batch, in parallel. On x86-64 CPUs with AVX-512 a batch goes
-    /// eight points at a time through a vector kernel, which reads the grid through a dense
-    /// table of its leaves, built on the first batch of eight or more points: 8 bytes per
-    /// 8³ region of the bounding box, at most a quarter of the grid's memory, else not built.
-    /// The results are the same bit for bit either way.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
-    pub fn gradients(&self, points: &[DVec3]) -> Result<Vec<DVec3>> {
-        let mut out = vec![DVec3::ZERO; points.len()];
-        bridge::gradient_world(
-            self.raw(),
-            dvec3_flat(points),
-            bytemuck::cast_slice_mut(&mut out),
-        )
-        .map_err(Error::from_cxx)?;
-        Ok(out)
-    }
-
-    /// Whether each world point is inside material (trilinear distance < 0).
-    ///
-    /// # Errors
-    ///
-    /// As [`LevelSetGrid::sample`].
-    pub fn is_inside(&self, points: &[DVec3]) -> Result<Vec<bool>> {
-        Ok(self.sample(points)?.into_iter().map(|d| d < 0.0).collect())
-    }
-
-    /// Calls `f(coords, values)` with the active voxels, `leaves_per_batch` leaves (up to 512
-    /// voxels each) at a time, in a fixed order. One FFI call per batch.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
-    pub fn for_each_active_batch(
-        &self,
-        leaves_per_batch: usize,
-        mut f: impl FnMut(&[IVec3], &[f32]),
-    ) -> Result<()> {
-        let per = leaves_per_batch.max(1);
-        let mut next = 0usize;
-        let total = self.leaf_count() as usize;
-        while next < total {
-            let buf = bridge::active_voxels(self.raw(), next, per).map_err(Error::from_cxx)?;
-            let ijk: &[IVec3] = bytemuck::cast_slice(bridge::buffer_ints(&buf));
-            f(ijk, bridge::buffer_floats(&buf));
-            next = bridge::buffer_split(&buf);
-        }
-        Ok(())
+        self.inner.set_name(name)
     }
 
     /// A new grid holding only the part of this one inside the world box `[min, max]`
@@ -486,7 +395,44 @@ impl LevelSetGrid {
                 format!("needs finite min <= max, got {min} .. {max}"),
             ));
         }
-        Self::wrap(bridge::clip(self.raw(), &min.to_array(), &max.to_array()))
+        Self::wrap(self.inner.clip(min, max))
+    }
+
+    /// A new grid with the narrow band widened to `half_width_voxels` on both sides
+    /// (OpenVDB `tools::dilateSdf`: fast sweeping outwards from the existing band; the zero
+    /// level set moves by at most ~0.003·h, measured on a sphere), background
+    /// `half_width_voxels`·h.
+    /// A grid whose band is already at least that wide is returned as a copy.
+    ///
+    /// [`LevelSetGrid::surface_paths`] uses it automatically for normals when the grid's
+    /// half width is below [`NORMALS_MIN_HALF_WIDTH`](crate::NORMALS_MIN_HALF_WIDTH) (3 voxels): at the paper's half width of
+    /// 1 the central differences would read clamped background values (measured on a sphere of
+    /// R = 50 h at the contour points: 1.27° mean, 5.1° max error; on the widened grid 0.019°
+    /// mean, 0.086° max; at a true half width of 3: 0.002° mean, 0.005° max).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless 1 ≤ `half_width_voxels` ≤ 64; [`Error::TooLarge`]
+    /// when the widened band would need more than
+    /// [`DEFAULT_MEMORY_LIMIT`](crate::DEFAULT_MEMORY_LIMIT).
+    pub fn widened(&self, half_width_voxels: f64) -> Result<LevelSetGrid> {
+        if !(half_width_voxels.is_finite() && (1.0..=64.0).contains(&half_width_voxels)) {
+            return Err(Error::param(
+                "half width",
+                format!("must be in [1, 64] voxels, got {half_width_voxels}"),
+            ));
+        }
+        let now = self.half_width();
+        let dilation = (half_width_voxels - now - 1e-6).ceil();
+        if dilation < 1.0 {
+            return self.try_clone();
+        }
+        // The band grows about in proportion to its width (both sides).
+        check_memory(
+            self.active_voxel_count() as f64 * (1.0 + dilation / now.max(1.0)),
+            crate::DEFAULT_MEMORY_LIMIT,
+        )?;
+        Self::wrap(self.inner.widened(dilation as i32, half_width_voxels))
     }
 
     /// Area (world units²) and enclosed volume (world units³) of the zero surface (OpenVDB's
@@ -495,17 +441,18 @@ impl LevelSetGrid {
     /// # Errors
     /// [`Error::OpenVdb`] if OpenVDB rejects the grid (not a level set).
     pub fn measure(&self) -> Result<Measures> {
-        let m = bridge::measure(self.raw()).map_err(Error::from_cxx)?;
-        Ok(Measures {
-            area: m.area,
-            volume: m.volume,
-        })
+        let (area, volume) = self.inner.measure()?;
+        Ok(Measures { area, volume })
     }
 
     /// Whether both grids have the same transform, background, active voxels and values,
     /// bit for bit.
-    pub fn identical(&self, other: &Self) -> bool {
-        bridge::identical(self.raw(), other.raw()).unwrap_or(false)
+    ///
+    /// # Errors
+    ///
+    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
+    pub fn identical(&self, other: &Self) -> Result<bool> {
+        self.inner.identical(&other.inner)
     }
 }
 
@@ -515,9 +462,4 @@ impl Clone for LevelSetGrid {
         self.try_clone()
             .expect("out of memory copying a LevelSetGrid")
     }
-}
-
-/// Zero-copy view of points as x, y, z triples for the bridge.
-pub(crate) fn dvec3_flat(points: &[DVec3]) -> &[f64] {
-    bytemuck::cast_slice(points)
 }

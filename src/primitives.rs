@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use crate::ffi::bridge;
+use crate::ffi::{CsgOp, NativeGrid};
 use crate::grid::{check_memory, check_voxel_size};
 use crate::DEFAULT_MEMORY_LIMIT;
 use crate::{Error, LevelSetGrid, Result};
@@ -39,12 +39,7 @@ impl LevelSetGrid {
         // The band: the sphere's area times the band's thickness, in voxels.
         let shell = 4.0 * std::f64::consts::PI * (radius / h).powi(2) * (2.0 * half_width + 1.0);
         check_memory(shell, DEFAULT_MEMORY_LIMIT)?;
-        Self::wrap(bridge::make_sphere(
-            radius,
-            &center.to_array(),
-            h,
-            half_width,
-        ))
+        Self::wrap(NativeGrid::sphere(center, radius, h, half_width))
     }
 
     /// An axis-aligned box `[min, max]` (world units; OpenVDB `createLevelSetBox`), voxel
@@ -67,12 +62,7 @@ impl LevelSetGrid {
         let e = (max - min) / h;
         let area = 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
         check_memory(area * (2.0 * half_width + 1.0), DEFAULT_MEMORY_LIMIT)?;
-        Self::wrap(bridge::make_box(
-            &min.to_array(),
-            &max.to_array(),
-            h,
-            half_width,
-        ))
+        Self::wrap(NativeGrid::cuboid(min, max, h, half_width))
     }
 
     /// Union (material of either), as a new grid. Both grids need the same voxel size.
@@ -81,7 +71,7 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] (`ValueError`) when the voxel sizes differ.
     pub fn union(&self, other: &Self) -> Result<Self> {
-        Self::wrap(bridge::csg(self.raw(), other.raw(), 0))
+        Self::wrap(self.inner.csg(&other.inner, CsgOp::Union))
     }
 
     /// Difference (material of `self` not in `other`), as a new grid.
@@ -90,7 +80,7 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] (`ValueError`) when the voxel sizes differ.
     pub fn difference(&self, other: &Self) -> Result<Self> {
-        Self::wrap(bridge::csg(self.raw(), other.raw(), 1))
+        Self::wrap(self.inner.csg(&other.inner, CsgOp::Difference))
     }
 
     /// Intersection (material of both), as a new grid.
@@ -99,7 +89,7 @@ impl LevelSetGrid {
     ///
     /// [`Error::OpenVdb`] (`ValueError`) when the voxel sizes differ.
     pub fn intersection(&self, other: &Self) -> Result<Self> {
-        Self::wrap(bridge::csg(self.raw(), other.raw(), 2))
+        Self::wrap(self.inner.csg(&other.inner, CsgOp::Intersection))
     }
 
     /// The built-in demo part, generated (not shipped as a file): a 60 × 40 × 8 mm plate with

@@ -1,7 +1,7 @@
 //! Direct OpenVDB calls without this crate's checks, kept as references that tests and
 //! benchmarks compare the wrapper against. Not for production use: they do no validation.
 
-use crate::ffi::bridge;
+use crate::ffi::NativeGrid;
 use crate::{DVec3, LevelSetGrid, Result, TriangleMesh};
 
 /// `openvdb::tools::meshToLevelSet<FloatGrid>(transform(h), points, triangles, half_width)`,
@@ -11,9 +11,9 @@ pub fn mesh_to_level_set(
     voxel_size: f64,
     half_width: f32,
 ) -> Result<LevelSetGrid> {
-    LevelSetGrid::wrap(bridge::reference_mesh_to_level_set(
-        bytemuck::cast_slice(mesh.vertices()),
-        bytemuck::cast_slice(mesh.triangles()),
+    LevelSetGrid::wrap(NativeGrid::reference_from_mesh(
+        mesh.vertices(),
+        mesh.triangles(),
         voxel_size,
         half_width,
     ))
@@ -24,13 +24,5 @@ pub fn mesh_to_level_set(
 /// `tools::particlesToSdf`, then `tools::csgDifference` from `grid`. A ball end's pass is spheres along its centre's path, a voxel or less
 /// apart; the shank is not modelled.
 pub fn remove_by_particles(grid: &mut LevelSetGrid, radius: f64, centres: &[DVec3]) -> Result<()> {
-    let c: Vec<bridge::Point3> = centres
-        .iter()
-        .map(|p| bridge::Point3 {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-        })
-        .collect();
-    bridge::particle_difference(grid.inner.pin_mut(), radius, &c).map_err(crate::Error::from_cxx)
+    grid.inner.particle_difference(radius, centres)
 }

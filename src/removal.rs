@@ -1,7 +1,7 @@
 //! Material removal: the volume a cutter sweeps along straight moves, taken from a grid.
 
-use crate::ffi::bridge;
-use crate::{DVec3, Error, LevelSetGrid, Result};
+use crate::ffi::{BodyPart, Clip, GridAxis, SweepOp, SweptMove};
+use crate::{Axis, DVec3, Error, LevelSetGrid, Result};
 use levelset_cam::{Cutter, Pose};
 
 /// What a removal took from a grid.
@@ -15,14 +15,6 @@ pub struct Removal {
     pub moves: usize,
     /// Leaves (8³ voxels) whose values changed.
     pub leaves_changed: u64,
-}
-
-fn point(p: DVec3) -> bridge::Point3 {
-    bridge::Point3 {
-        x: p.x,
-        y: p.y,
-        z: p.z,
-    }
 }
 
 impl LevelSetGrid {
@@ -49,7 +41,7 @@ impl LevelSetGrid {
     /// the move) and for more than 2³² moves; [`Error::OutOfMemory`] when the moves' boxes
     /// span more than 2²⁶ leaves. On any error the grid's values are as before the call.
     pub fn remove_swept(&mut self, cutter: &Cutter, moves: &[(Pose, DVec3)]) -> Result<Removal> {
-        sweep(self, cutter, moves, bridge::SweepOp::Remove, None)
+        sweep(self, cutter, moves, SweepOp::Remove, None)
     }
 }
 
@@ -73,8 +65,8 @@ pub(crate) fn sweep(
     grid: &mut LevelSetGrid,
     cutter: &Cutter,
     moves: &[(Pose, DVec3)],
-    op: bridge::SweepOp,
-    clip: Option<(bridge::GridAxis, f64)>,
+    op: SweepOp,
+    clip: Option<(Axis, f64)>,
 ) -> Result<Removal> {
     if u32::try_from(moves.len()).is_err() {
         return Err(Error::param("moves", "more than 2^32 moves in one call"));
@@ -87,33 +79,28 @@ pub(crate) fn sweep(
             leaves_changed: 0,
         });
     }
-    let body: Vec<bridge::BodyPart> = cutter
+    let body: Vec<BodyPart> = cutter
         .body()
         .iter()
-        .map(|c| bridge::BodyPart {
+        .map(|c| BodyPart {
             core_radius: c.core_radius,
             t0: c.t0,
             t1: c.t1,
             offset: c.offset,
         })
         .collect();
-    let sweeps: Vec<bridge::SweptMove> = moves
+    let sweeps: Vec<SweptMove> = moves
         .iter()
-        .map(|(p, q)| bridge::SweptMove {
-            start: point(p.tip),
-            end: point(*q),
-            axis: point(p.axis),
+        .map(|(p, q)| SweptMove {
+            start: p.tip.into(),
+            end: (*q).into(),
+            axis: p.axis.into(),
         })
         .collect();
-    let (axis, below) = clip.unwrap_or((bridge::GridAxis::Z, f64::INFINITY));
-    let r = bridge::sweep_tool(
-        grid.inner.pin_mut(),
-        &body,
-        &sweeps,
-        op,
-        bridge::Clip { axis, below },
-    )
-    .map_err(Error::from_cxx)?;
+    let (axis, below) = clip.map_or((GridAxis::Z, f64::INFINITY), |(a, c)| (a.into(), c));
+    let r = grid
+        .inner
+        .sweep_tool(&body, &sweeps, op, Clip { axis, below })?;
     Ok(Removal {
         volume: r.volume,
         moves: moves.len(),

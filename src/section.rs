@@ -4,7 +4,6 @@ use levelset_contour::{
     assemble_polygons, trace, DVec2, DenseField, Ring, ScalarField, Tile, TiledField, TraceOptions,
 };
 
-use crate::ffi::bridge;
 use crate::{Error, LevelSetGrid, Polygon, Result};
 
 /// A closed contour: a ring of points in a section's (u, v) frame, world units, material on
@@ -146,15 +145,10 @@ impl CrossSection {
     /// The paper's route for voxel plane `k`: `tools::clip` of a one-voxel slab (corners at
     /// k·h + h/2, which clip floors to k) and a dense copy of its active bounding box.
     pub fn dense_via_clip(grid: &LevelSetGrid, axis: Axis, k: i32) -> Result<Self> {
-        let buf = bridge::dense_plane_via_clip(grid.raw(), axis.index() as u8, k)
-            .map_err(Error::from_cxx)?;
-        let (bbox, values) = (bridge::buffer_ints(&buf), bridge::buffer_floats(&buf));
+        let plane = grid.inner.dense_plane(axis, k)?;
         let bg = f64::from(grid.background());
-        let (origin, w, hgt) = match bbox {
-            [u0, v0, u1, v1] => ([*u0, *v0], (u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize),
-            _ => ([0, 0], 0, 0),
-        };
-        let field = DenseField::new(origin, w, hgt, values.to_vec())?
+        let (origin, w, hgt) = plane.window();
+        let field = DenseField::new(origin, w, hgt, plane.values().to_vec())?
             .with_band(-bg, bg)
             .with_outside(bg);
         Ok(Self {
@@ -299,28 +293,17 @@ fn split_far_apart(mut entries: Vec<Entry>, out: &mut Vec<Vec<Entry>>) -> bool {
 /// Reads voxel plane `k` (or, for t > 0, the mix (1−t)·plane k + t·plane k+1) as tiles: the
 /// leaves the plane cuts, and constants for the regions next to them. One FFI crossing.
 fn plane_tiles(grid: &LevelSetGrid, axis: Axis, k: i32, t: f64) -> Result<Vec<TiledField>> {
-    let buf =
-        bridge::section_tiles(grid.raw(), axis.index() as u8, k, t).map_err(Error::from_cxx)?;
-    let (keys, values, dense) = (
-        bridge::buffer_ints(&buf),
-        bridge::buffer_floats(&buf),
-        bridge::buffer_split(&buf),
-    );
+    let tiles = grid.inner.section_tiles(axis, k, t)?;
     let bg = f64::from(grid.background());
-    let (dense_keys, const_keys) = keys.split_at(2 * dense);
-    let (dense_values, const_values) = values.split_at(64 * dense);
-    let entries: Vec<Entry> = dense_keys
-        .chunks_exact(2)
-        .zip(dense_values.chunks_exact(64))
-        .map(|(key, v)| {
-            let tile: Box<[f32; 64]> = Box::new(v.try_into().expect("chunks of 64"));
-            ([key[0], key[1]], Tile::Dense(tile))
-        })
+    let entries: Vec<Entry> = tiles
+        .dense()
+        .iter()
+        .map(|d| ([d.key.u, d.key.v], Tile::Dense(Box::new(d.values))))
         .chain(
-            const_keys
-                .chunks_exact(2)
-                .zip(const_values)
-                .map(|(key, &v)| ([key[0], key[1]], Tile::Constant(v))),
+            tiles
+                .constant()
+                .iter()
+                .map(|c| ([c.key.u, c.key.v], Tile::Constant(c.value))),
         )
         .collect();
     // A tiled field indexes its tiles by a 4-byte slot per 8×8 block of their bounding box:

@@ -5,7 +5,6 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::ffi::bridge;
 use crate::{Axis, Contour, CrossSection, Error, LevelSetGrid, Polygon, Result};
 
 /// The most layers a [`LayerPlan`] may give: a million layers of 1 µm is a 1 m part, and the
@@ -115,21 +114,6 @@ impl SliceSettings {
 }
 
 impl LevelSetGrid {
-    /// The part's extent along `axis` (world units): the lowest and highest surface position,
-    /// estimated from the voxels inside material as x_k + φ_k and x_k − φ_k (exact for faces
-    /// normal to the axis). `None` when no voxel is inside.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::OpenVdb`] when OpenVDB throws (out of memory).
-    pub fn surface_extent(&self, axis: Axis) -> Result<Option<(f64, f64)>> {
-        // In C++ over the cached leaf array, in parallel: no voxel crosses the bridge.
-        let mut out = [0f64; 2];
-        let found = bridge::surface_extent(self.raw(), axis.index() as u8, &mut out)
-            .map_err(Error::from_cxx)?;
-        Ok(found.then_some((out[0], out[1])))
-    }
-
     /// The positions a [`SliceSettings`] asks for, in increasing order.
     ///
     /// # Errors

@@ -2,7 +2,6 @@
 
 use glam::{DVec3, Vec3};
 
-use crate::ffi::bridge;
 use crate::{Axis, BuildSettings, Error, LevelSetGrid, Result, TriangleMesh};
 
 /// The shape of a stock around a part.
@@ -50,7 +49,7 @@ impl LevelSetGrid {
             ));
         }
         let mut out = self.widened((hw + distance.abs() / h + 1.0).min(64.0))?;
-        bridge::shift_level_set(out.inner.pin_mut(), distance, hw).map_err(Error::from_cxx)?;
+        out.inner.shift(distance, hw)?;
         Ok(out)
     }
 

@@ -1,8 +1,5 @@
 //! A grid's zero surface (or another iso surface inside its band) as a closed triangle mesh.
 
-use glam::Vec3;
-
-use crate::ffi::bridge;
 use crate::{Error, LevelSetGrid, Result, TriangleMesh};
 
 /// How [`LevelSetGrid::to_mesh`] meshes a grid.
@@ -82,13 +79,7 @@ impl LevelSetGrid {
                 "the grid is empty (no active voxels): it has no surface to mesh",
             ));
         }
-        let mesh =
-            bridge::surface_mesh(self.raw(), isovalue, adaptivity).map_err(Error::from_cxx)?;
-        let mesh = mesh.as_ref().ok_or_else(|| Error::OpenVdb {
-            kind: "Exception".into(),
-            message: "no mesh returned".into(),
-        })?;
-        let triangles: Vec<[u32; 3]> = bridge::mesh_triangles(mesh).iter().map(|t| t.v).collect();
+        let (vertices, triangles) = self.inner.surface_mesh(isovalue, adaptivity)?;
         if triangles.is_empty() {
             return Err(Error::param(
                 "grid",
@@ -97,10 +88,6 @@ impl LevelSetGrid {
                 ),
             ));
         }
-        let vertices = bridge::mesh_points(mesh)
-            .iter()
-            .map(|p| Vec3::new(p.x, p.y, p.z))
-            .collect();
         TriangleMesh::welded_surface(vertices, triangles)
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::ffi::bridge;
+use crate::ffi::NativeGrid;
 use crate::output::Target;
 use crate::{Error, LevelSetGrid, Result};
 
@@ -29,7 +29,7 @@ impl LevelSetGrid {
             source,
         };
         // The shim reports OS errors as "errno N: ..." in an IoError.
-        let os_error = |e: cxx::Exception| match Error::from_cxx(e) {
+        let os_error = |e: Error| match e {
             Error::OpenVdb { kind, message } if kind == "IoError" => {
                 let code = message
                     .strip_prefix("errno ")
@@ -43,11 +43,13 @@ impl LevelSetGrid {
             other => other,
         };
         crate::output::replace_file(path, |target| match target {
-            Target::Direct => bridge::write_vdb(self.raw(), utf8(path)?, false)
+            Target::Direct => self
+                .inner
+                .write_vdb(utf8(path)?, false)
                 .map(drop)
                 .map_err(os_error),
             Target::Temporary(tmp) => {
-                let written = bridge::write_vdb(self.raw(), utf8(tmp)?, true).map_err(os_error)?;
+                let written = self.inner.write_vdb(utf8(tmp)?, true).map_err(os_error)?;
                 let file = std::fs::File::open(tmp).map_err(at)?;
                 file.sync_all().map_err(at)?;
                 let len = file.metadata().map_err(at)?.len();
@@ -86,14 +88,15 @@ impl LevelSetGrid {
             reason: format!("not a readable level set: {e}"),
         })?;
         drop(bytes);
-        let grid =
-            Self::wrap(bridge::read_vdb(utf8(path)?, name.unwrap_or(""))).map_err(|e| match e {
+        let grid = Self::wrap(NativeGrid::read_vdb(utf8(path)?, name.unwrap_or(""))).map_err(
+            |e| match e {
                 Error::OpenVdb { kind, message } => Error::Format {
                     path: path.to_path_buf(),
                     reason: format!("not a readable level set ({kind}: {message})"),
                 },
                 other => other,
-            })?;
+            },
+        )?;
         // Sections and paths read the background as the distance beyond the band: a file's
         // background must be a usable one.
         let bg = grid.background();
@@ -112,5 +115,5 @@ impl LevelSetGrid {
 /// stdout, where the programs' own output goes. For tests of that routing.
 #[doc(hidden)]
 pub fn log_openvdb_warning(message: &str) {
-    bridge::log_openvdb_warning(message);
+    crate::ffi::log_openvdb_warning(message);
 }

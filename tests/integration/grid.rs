@@ -354,7 +354,7 @@ fn clip_floors_both_corners_to_index_space() {
     let slab = g
         .clip(DVec3::new(-10.0, -10.0, 0.19), DVec3::new(10.0, 10.0, 0.19))
         .unwrap();
-    let b = slab.index_bbox().unwrap();
+    let b = slab.index_bbox().unwrap().unwrap();
     assert_eq!((b.min.z, b.max.z), (0, 0), "{b:?}");
     let mut n = 0;
     slab.for_each_active_batch(8, |ijk, v| {
@@ -368,7 +368,7 @@ fn clip_floors_both_corners_to_index_space() {
     let slab = g
         .clip(DVec3::new(-10.0, -10.0, 0.3), DVec3::new(10.0, 10.0, 0.3))
         .unwrap();
-    let b = slab.index_bbox().unwrap();
+    let b = slab.index_bbox().unwrap().unwrap();
     assert_eq!((b.min.z, b.max.z), (1, 1), "{b:?}");
     assert!(g.clip(DVec3::ONE, DVec3::ZERO).is_err());
 }
@@ -455,11 +455,11 @@ fn vdb_round_trip_is_identical() {
     g.write_vdb(&path).unwrap();
     assert!(!path.with_extension("vdb.partial").exists());
     let back = LevelSetGrid::read_vdb(&path, None).unwrap();
-    assert!(back.identical(&g));
+    assert!(back.identical(&g).unwrap());
     assert_eq!(back.name().unwrap(), "part");
     assert_eq!(back.voxel_size(), g.voxel_size());
     let named = LevelSetGrid::read_vdb(&path, Some("part")).unwrap();
-    assert!(named.identical(&g));
+    assert!(named.identical(&g).unwrap());
     let e = LevelSetGrid::read_vdb(&path, Some("other")).unwrap_err();
     assert!(
         matches!(e, Error::Format { .. }) && e.to_string().contains("no grid named 'other'"),
@@ -473,12 +473,13 @@ fn vdb_round_trip_is_identical() {
         3.0,
     )
     .unwrap();
-    assert!(!other.identical(&g));
+    assert!(!other.identical(&g).unwrap());
     // Overwriting an existing file replaces it.
     other.write_vdb(&path).unwrap();
     assert!(LevelSetGrid::read_vdb(&path, None)
         .unwrap()
-        .identical(&other));
+        .identical(&other)
+        .unwrap());
 }
 
 #[test]
@@ -486,7 +487,7 @@ fn try_clone_is_identical_and_independent() {
     let mut g = LevelSetGrid::sphere(DVec3::new(0.5, 0.0, 0.0), 2.0, 0.1, 3.0).unwrap();
     g.set_name("original").unwrap();
     let mut c = g.try_clone().unwrap();
-    assert!(c.identical(&g));
+    assert!(c.identical(&g).unwrap());
     assert_eq!(c.name().unwrap(), "original");
     c.set_name("copy").unwrap();
     assert_eq!(g.name().unwrap(), "original");
@@ -494,7 +495,7 @@ fn try_clone_is_identical_and_independent() {
     let before = g.sample(&probe).unwrap();
     drop(g);
     assert_eq!(c.sample(&probe).unwrap(), before);
-    assert!(c.clone().identical(&c));
+    assert!(c.clone().identical(&c).unwrap());
 }
 
 #[test]

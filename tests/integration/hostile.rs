@@ -168,7 +168,7 @@ fn concurrent_writers_to_one_path_leave_one_complete_grid() {
         }
     });
     let back = LevelSetGrid::read_vdb(&path, None).unwrap();
-    assert!(grids.iter().any(|g| g.identical(&back)));
+    assert!(grids.iter().any(|g| g.identical(&back).unwrap()));
     assert_eq!(names(&dir), ["r.vdb"], "no temporary file left");
 }
 
@@ -241,7 +241,8 @@ fn a_full_file_system_leaves_the_target_untouched() {
         small.write_vdb(&vdb).unwrap();
         assert!(LevelSetGrid::read_vdb(&vdb, None)
             .unwrap()
-            .identical(&small));
+            .identical(&small)
+            .unwrap());
     });
     let _ = std::process::Command::new("umount").arg(&mnt).status();
     if let Err(p) = result {

@@ -14,7 +14,7 @@ fn watertight_models_match_openvdb_mesh_to_level_set_exactly() {
         let ours = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.2)).unwrap();
         let theirs = reference::mesh_to_level_set(&mesh, 0.2, 3.0).unwrap();
         assert!(
-            ours.identical(&theirs),
+            ours.identical(&theirs).unwrap(),
             "{}: grid differs from meshToLevelSet",
             m.file
         );

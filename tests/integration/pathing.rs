@@ -119,7 +119,7 @@ fn half_width_one_sphere_needs_the_widened_band() {
     );
     // A grid already wide enough comes back as a copy.
     let g3 = LevelSetGrid::sphere(DVec3::ZERO, 2.0, H, 3.0).unwrap();
-    assert!(g3.widened(2.0).unwrap().identical(&g3));
+    assert!(g3.widened(2.0).unwrap().identical(&g3).unwrap());
     assert!(matches!(
         g3.widened(0.5),
         Err(Error::InvalidParameter { .. })

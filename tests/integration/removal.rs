@@ -167,7 +167,7 @@ fn bad_moves_are_refused_and_leave_the_grid_untouched() {
     for moves in bad {
         let e = g.remove_swept(&cutter("ball:6:30"), &moves).unwrap_err();
         assert!(e.to_string().contains("move"), "{e}");
-        assert!(g.identical(&reference));
+        assert!(g.identical(&reference).unwrap());
     }
     // A move through empty space removes nothing and changes nothing.
     let far = Pose::new(DVec3::new(100.0, 0.0, 0.0), DVec3::Z).unwrap();
@@ -175,7 +175,7 @@ fn bad_moves_are_refused_and_leave_the_grid_untouched() {
         .remove_swept(&cutter("ball:6:30"), &[(far, DVec3::new(110.0, 0.0, 0.0))])
         .unwrap();
     assert_eq!((r.volume, r.leaves_changed), (0.0, 0));
-    assert!(g.identical(&reference));
+    assert!(g.identical(&reference).unwrap());
 }
 
 #[test]
@@ -314,5 +314,5 @@ fn a_machined_grid_paths_checks_and_round_trips_through_vdb() {
     g.write_vdb(&path).unwrap();
     let back = LevelSetGrid::read_vdb(&path, None).unwrap();
     std::fs::remove_file(&path).ok();
-    assert!(back.identical(&g));
+    assert!(back.identical(&g).unwrap());
 }

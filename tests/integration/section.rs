@@ -100,7 +100,7 @@ fn sparse_and_dense_routes_agree_on_real_models() {
             &levelset_grid::BuildSettings::new(0.2),
         )
         .unwrap();
-        let b = g.index_bbox().unwrap();
+        let b = g.index_bbox().unwrap().unwrap();
         for axis in [Axis::X, Axis::Y, Axis::Z] {
             let a = axis.index();
             for q in 1..6 {

@@ -169,6 +169,7 @@ fn collision_model(
             let g = LevelSetGrid::read_vdb(model, build.grid.as_deref()).map_err(lib)?;
             let bbox = g
                 .world_bbox()
+                .map_err(lib)?
                 .ok_or_else(|| format!("{}: empty grid", model.display()))?;
             (CollisionModel::from_grids(&g, None).map_err(lib)?, bbox)
         }
@@ -623,7 +624,7 @@ pub fn info_json(model: &Path, args: &BuildArgs) -> CliResult<()> {
     o.insert("memory_bytes".into(), g.memory_usage().into());
     o.insert("volume_mm3".into(), measures.volume.into());
     o.insert("area_mm2".into(), measures.area.into());
-    if let Some((lo, hi)) = g.world_bbox() {
+    if let Some((lo, hi)) = g.world_bbox().map_err(lib)? {
         o.insert("bbox_min".into(), lo.to_array().to_vec().into());
         o.insert("bbox_max".into(), hi.to_array().to_vec().into());
     }
