@@ -22,6 +22,12 @@ fn points(n: usize) -> Vec<DVec3> {
 
 fn sampling(c: &mut Criterion) {
     let grid = LevelSetGrid::sphere(DVec3::ZERO, 20.0, 0.2, 3.0).unwrap();
+    let kernels = if LevelSetGrid::vector_kernels_active() {
+        "AVX-512"
+    } else {
+        "scalar (LEVELSET_GRID_SCALAR, or no AVX-512)"
+    };
+    eprintln!("point kernels: {kernels}");
     let mut group = c.benchmark_group("sample");
     group
         .sample_size(20)

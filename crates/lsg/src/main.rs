@@ -371,7 +371,7 @@ fn mib(bytes: u64) -> String {
     format!("{:.1} MiB", bytes as f64 / f64::from(1u32 << 20))
 }
 
-fn grid_figures(grid: &LevelSetGrid) -> Vec<(&'static str, String)> {
+fn grid_figures(grid: &LevelSetGrid) -> CliResult<Vec<(&'static str, String)>> {
     let h = grid.voxel_size();
     let mut v = vec![
         ("voxel size", format!("{h}")),
@@ -387,7 +387,7 @@ fn grid_figures(grid: &LevelSetGrid) -> Vec<(&'static str, String)> {
         ("leaf nodes", grid.leaf_count().to_string()),
         ("memory", mib(grid.memory_usage())),
     ];
-    match grid.index_bbox() {
+    match grid.index_bbox().map_err(lib)? {
         Some(b) => {
             v.push((
                 "index bbox",
@@ -408,7 +408,7 @@ fn grid_figures(grid: &LevelSetGrid) -> Vec<(&'static str, String)> {
         }
         None => v.push(("bbox", "empty grid".into())),
     }
-    v
+    Ok(v)
 }
 
 /// The message for a failed write to stdout; empty (exit quietly) when the reader went away,
@@ -474,15 +474,20 @@ fn cmd_info(model: &Path, args: &BuildArgs) -> CliResult<()> {
             ),
         ));
     }
-    if let Ok(name) = m.grid.name() {
-        if !name.is_empty() {
-            rows.push(("grid", name));
-        }
+    let name = m.grid.name().map_err(lib)?;
+    if !name.is_empty() {
+        rows.push(("grid", name));
     }
-    rows.extend(grid_figures(&m.grid));
+    rows.extend(grid_figures(&m.grid)?);
     if let Some(t) = m.build_time {
         rows.push(("build time", format!("{:.2} s", t.as_secs_f64())));
     }
+    let kernels = if LevelSetGrid::vector_kernels_active() {
+        "AVX-512"
+    } else {
+        "scalar"
+    };
+    rows.push(("point kernels", kernels.into()));
     print_figures(&rows)
 }
 
@@ -497,7 +502,7 @@ fn cmd_convert(model: &Path, out: &Path, args: &BuildArgs) -> CliResult<()> {
         return Err(format!("{}: the output must be a .vdb file", out.display()));
     }
     let mut m = load(model, args)?;
-    if m.grid.name().map(|n| n.is_empty()).unwrap_or(true) {
+    if m.grid.name().map_err(lib)?.is_empty() {
         let stem = model
             .file_stem()
             .and_then(|s| s.to_str())
@@ -633,7 +638,7 @@ fn cmd_demo(out: &Path) -> CliResult<()> {
     }
     let mut grid = grid.map_err(lib)?;
     let build_time = t.elapsed();
-    let mut rows = grid_figures(&grid);
+    let mut rows = grid_figures(&grid)?;
     rows.push(("build time", format!("{:.2} s", build_time.as_secs_f64())));
     print_figures(&rows)?;
 
