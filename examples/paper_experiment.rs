@@ -136,7 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .collect();
             fig.polyline(pts.iter().map(|&p| side(p)), true, &colour, 0.4);
             if i % 4 == 0 {
-                let (normals, _) = wide.normals(&pts)?;
+                let normals = wide.normals(&pts)?.normals;
                 for (p, nrm) in pts.iter().zip(&normals).step_by(6) {
                     fig.line(side(*p), side(*p + *nrm * 0.6), "#444", 0.25);
                 }

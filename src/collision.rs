@@ -76,8 +76,8 @@ fn coarse_reach(tool: &CuttingTool) -> f64 {
     cutter.max(holder).max(tool.max_radius())
 }
 
-fn band_needed(radius: f64, h: f64) -> f32 {
-    (((radius + COLLISION_MARGIN) / h).ceil() + 1.0) as f32
+fn band_needed(radius: f64, h: f64) -> f64 {
+    ((radius + COLLISION_MARGIN) / h).ceil() + 1.0
 }
 
 impl CollisionModel {
@@ -125,11 +125,9 @@ impl CollisionModel {
     /// # Errors
     /// As [`LevelSetGrid::demo_part_with_band`].
     pub fn for_demo_part(tool: &CuttingTool, h: f64) -> Result<Self> {
-        let fine =
-            LevelSetGrid::demo_part_with_band(h, f64::from(band_needed(tool.cutter.radius(), h)))?;
+        let fine = LevelSetGrid::demo_part_with_band(h, band_needed(tool.cutter.radius(), h))?;
         let hc = (5.0 * h).max(1.0);
-        let coarse =
-            LevelSetGrid::demo_part_with_band(hc, f64::from(band_needed(coarse_reach(tool), hc)))?;
+        let coarse = LevelSetGrid::demo_part_with_band(hc, band_needed(coarse_reach(tool), hc))?;
         Self::from_grids(&fine, Some(&coarse))
     }
 

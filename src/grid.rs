@@ -10,8 +10,10 @@ use crate::{Error, Result, TriangleMesh};
 
 mod query;
 
+pub use query::SurfaceNormals;
+
 /// Default narrow-band half width in voxels (OpenVDB's `LEVEL_SET_HALF_WIDTH`).
-pub const DEFAULT_HALF_WIDTH: f32 = 3.0;
+pub const DEFAULT_HALF_WIDTH: f64 = 3.0;
 
 /// Default memory limit for a build: 16 GiB, leaving room on a 24 GiB machine for OpenVDB's
 /// temporary grids during meshToVolume.
@@ -29,9 +31,9 @@ pub struct BuildSettings {
     /// Voxel edge length h, world units (> 0).
     pub voxel_size: f64,
     /// Narrow band outside the surface, in voxels (>= 1).
-    pub exterior_width: f32,
+    pub exterior_width: f64,
     /// Narrow band inside the surface, in voxels (>= 1).
-    pub interior_width: f32,
+    pub interior_width: f64,
     /// Refuse to build when the estimated memory exceeds this many bytes.
     pub memory_limit: u64,
     progress: Option<ProgressFn>,
@@ -65,7 +67,7 @@ impl BuildSettings {
     }
 
     /// Sets both band half widths, in voxels (the paper used 1).
-    pub fn half_width(mut self, voxels: f32) -> Self {
+    pub fn half_width(mut self, voxels: f64) -> Self {
         self.exterior_width = voxels;
         self.interior_width = voxels;
         self
@@ -77,7 +79,7 @@ impl BuildSettings {
     /// a distance (measured: up to 0.84 mm at 1 mm voxels, 0.011 mm at 0.2 mm);
     /// [`DistanceVolume::correct_exterior`](crate::DistanceVolume::correct_exterior) makes
     /// them exact.
-    pub fn exterior(mut self, voxels: f32) -> Self {
+    pub fn exterior(mut self, voxels: f64) -> Self {
         self.exterior_width = voxels;
         self
     }
@@ -123,7 +125,7 @@ impl BuildSettings {
     /// wide bands, whose bands overlap); the estimate is the smaller bound.
     fn estimate(&self, mesh: &TriangleMesh) -> f64 {
         let h = self.voxel_size;
-        let r = f64::from(self.exterior_width.max(self.interior_width)) + 1.0;
+        let r = self.exterior_width.max(self.interior_width) + 1.0;
         let pi = std::f64::consts::PI;
         let per_triangle: f64 = mesh
             .triangles()
@@ -218,6 +220,32 @@ impl std::fmt::Debug for LevelSetGrid {
             .field("voxel_size", &self.voxel_size())
             .field("active_voxels", &self.active_voxel_count())
             .finish()
+    }
+}
+
+/// A one-line summary: voxel size (world units), half width (voxels), active voxels and the
+/// active voxels' world bounding box.
+///
+/// ```
+/// use levelset_grid::{DVec3, LevelSetGrid};
+/// let g = LevelSetGrid::cuboid(DVec3::ZERO, DVec3::splat(2.0), 0.5, 3.0)?;
+/// assert!(g.to_string().starts_with("level set, voxel 0.5, half width 3 voxels, "));
+/// # Ok::<(), levelset_grid::Error>(())
+/// ```
+impl std::fmt::Display for LevelSetGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "level set, voxel {}, half width {} voxels, {} active voxels",
+            self.voxel_size(),
+            self.half_width(),
+            self.active_voxel_count()
+        )?;
+        match self.world_bbox() {
+            Ok(Some((lo, hi))) => write!(f, ", bbox {lo} .. {hi}"),
+            Ok(None) => f.write_str(", empty"),
+            Err(e) => write!(f, ", bbox unavailable ({e})"),
+        }
     }
 }
 
@@ -317,9 +345,11 @@ impl LevelSetGrid {
         self.inner.background()
     }
 
-    /// Exterior narrow-band half width in voxels (background / h).
+    /// Exterior narrow-band half width in voxels (background / h). Computed in f32, the
+    /// precision the background is stored in, so that a band built 3 voxels wide reads 3.0
+    /// rather than 3.0000001 (0.6f32 / 0.2).
     pub fn half_width(&self) -> f64 {
-        f64::from(self.background()) / self.voxel_size()
+        f64::from(self.background() / self.voxel_size() as f32)
     }
 
     /// Number of active (narrow-band) voxels.

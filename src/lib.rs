@@ -166,7 +166,8 @@ pub use exact::ExactDistance;
 pub use glam;
 pub use glam::{DVec3, IVec3, Vec3};
 pub use grid::{
-    BuildSettings, IndexBox, LevelSetGrid, Measures, DEFAULT_HALF_WIDTH, DEFAULT_MEMORY_LIMIT,
+    BuildSettings, IndexBox, LevelSetGrid, Measures, SurfaceNormals, DEFAULT_HALF_WIDTH,
+    DEFAULT_MEMORY_LIMIT,
 };
 pub use levelset_cam;
 pub use levelset_cam::{Cutter, CutterShape, CuttingTool, Holder, Pose};

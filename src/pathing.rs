@@ -204,7 +204,7 @@ impl SurfacePath {
             out.push(pts[seg].lerp(pts[seg + 1], t));
         }
         let points = project_to_surface(grid, &out)?;
-        let (normals, _) = grid.normals(&points)?;
+        let normals = grid.normals(&points)?.normals;
         Ok(SurfacePath {
             points,
             normals,
@@ -449,7 +449,7 @@ impl LevelSetGrid {
             .iter()
             .flat_map(|r| r.points.iter().map(|&uv| s.axis.to_world(position, uv)))
             .collect();
-        let (normals, _) = normal_grid.normals(&points)?;
+        let normals = normal_grid.normals(&points)?.normals;
         let mut paths = Vec::new();
         let mut rejected = Vec::new();
         let mut first = 0;

@@ -25,11 +25,18 @@ impl LevelSetGrid {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a voxel size that is not finite and > 0, a half width
-    /// below 1, or a non-finite centre or a radius not above `h`; [`Error::TooLarge`] when its
-    /// band would need more than [`DEFAULT_MEMORY_LIMIT`].
+    /// not above 1 (createLevelSetSphere needs more), or a non-finite centre or a radius not
+    /// above `h`; [`Error::TooLarge`] when its band would need more than
+    /// [`DEFAULT_MEMORY_LIMIT`].
     pub fn sphere(center: DVec3, radius: f64, h: f64, half_width: f64) -> Result<Self> {
         check_voxel_size(h)?;
         check_half_width(half_width)?;
+        if half_width == 1.0 {
+            return Err(Error::param(
+                "half_width",
+                "a sphere's band must be more than 1 voxel wide (OpenVDB's createLevelSetSphere)",
+            ));
+        }
         if !(radius.is_finite() && radius > h && center.is_finite()) {
             return Err(Error::param(
                 "radius",
@@ -98,7 +105,7 @@ impl LevelSetGrid {
     /// z = 0, centred on the z axis. The holes are meshed cylinders, so building the part also
     /// exercises the mesh route.
     pub fn demo_part(h: f64) -> Result<Self> {
-        Self::demo_part_with_band(h, f64::from(crate::grid::DEFAULT_HALF_WIDTH))
+        Self::demo_part_with_band(h, crate::grid::DEFAULT_HALF_WIDTH)
     }
 
     /// The [demo part](Self::demo_part) with a half width of `w` voxels (e.g. wide enough for
@@ -128,7 +135,7 @@ impl LevelSetGrid {
             w,
         )?;
         part = part.union(&dome.intersection(&above)?)?;
-        let settings = crate::BuildSettings::new(h).half_width(w as f32);
+        let settings = crate::BuildSettings::new(h).half_width(w);
         // The holes reach a band beyond the plate's faces: the difference then holds the
         // distance to the hole's wall all through the plate (with shorter holes it would hold
         // the distance to their caps near the faces, far below the true one).

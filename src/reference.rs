@@ -9,7 +9,7 @@ use crate::{DVec3, LevelSetGrid, Result, TriangleMesh};
 pub fn mesh_to_level_set(
     mesh: &TriangleMesh,
     voxel_size: f64,
-    half_width: f32,
+    half_width: f64,
 ) -> Result<LevelSetGrid> {
     LevelSetGrid::wrap(NativeGrid::reference_from_mesh(
         mesh.vertices(),

@@ -53,6 +53,13 @@ impl Axis {
     }
 }
 
+/// `x`, `y` or `z`, as [`Axis::name`] (and as `FromStr` reads it).
+impl std::fmt::Display for Axis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl std::str::FromStr for Axis {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {

@@ -119,10 +119,23 @@ impl LevelSetGrid {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a non-finite position, a layer height that is not
-    /// finite and > 0, `EveryNthPlane(0)`, a plan of more than [`MAX_LAYERS`] layers, or layers
-    /// too close to tell apart at the part's position (f64), found before anything is
-    /// allocated.
+    /// finite and > 0, `EveryNthPlane(0)`, a plan of more than [`MAX_LAYERS`] layers, layers
+    /// too close to tell apart at the part's position (f64), or a `from` or `to` that is not
+    /// finite or a `from` above `to`, found before anything is allocated.
     pub fn layer_positions(&self, s: &SliceSettings) -> Result<Vec<f64>> {
+        for (name, bound) in [("from", s.from), ("to", s.to)] {
+            if bound.is_some_and(|b| !b.is_finite()) {
+                return Err(Error::param(name, format!("must be finite, got {bound:?}")));
+            }
+        }
+        if let (Some(from), Some(to)) = (s.from, s.to) {
+            if from > to {
+                return Err(Error::param(
+                    "from",
+                    format!("the range {from} .. {to} is empty: from is above to"),
+                ));
+            }
+        }
         if let LayerPlan::Positions(p) = &s.plan {
             if let Some(bad) = p.iter().find(|x| !x.is_finite()) {
                 return Err(Error::param(

@@ -125,7 +125,7 @@ impl LevelSetGrid {
                     })
                     .collect();
                 let mesh = TriangleMesh::new(vertices, mesh.triangles().to_vec())?;
-                Self::from_mesh(&mesh, &BuildSettings::new(h).half_width(hw as f32))
+                Self::from_mesh(&mesh, &BuildSettings::new(h).half_width(hw))
             }
         }
     }

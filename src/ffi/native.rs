@@ -104,15 +104,16 @@ impl NativeGrid {
         vertices: &[Vec3],
         triangles: &[[u32; 3]],
         voxel_size: f64,
-        (exterior, interior): (f32, f32),
+        (exterior, interior): (f64, f64),
         progress: &ProgressSink,
     ) -> Result<Self> {
+        // meshToVolume takes its band widths as float.
         Self::new(bridge::mesh_to_level_set(
             bytemuck::cast_slice(vertices),
             bytemuck::cast_slice(triangles),
             voxel_size,
-            exterior,
-            interior,
+            exterior as f32,
+            interior as f32,
             progress,
         ))
     }
@@ -122,13 +123,13 @@ impl NativeGrid {
         vertices: &[Vec3],
         triangles: &[[u32; 3]],
         voxel_size: f64,
-        half_width: f32,
+        half_width: f64,
     ) -> Result<Self> {
         Self::new(bridge::reference_mesh_to_level_set(
             bytemuck::cast_slice(vertices),
             bytemuck::cast_slice(triangles),
             voxel_size,
-            half_width,
+            half_width as f32,
         ))
     }
 

@@ -8,6 +8,16 @@ use crate::ffi::{point_kernel, vector_kernels_available, PointKernel};
 use crate::Error;
 use crate::{Axis, LevelSetGrid, Result};
 
+/// Unit normals at a batch of points, with the gradient's length as a quality figure (see
+/// [`LevelSetGrid::normals`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SurfaceNormals {
+    /// Unit outward normals, world frame; `DVec3::ZERO` where the gradient is zero.
+    pub normals: Vec<DVec3>,
+    /// |∇φ| per point (dimensionless, ≈ 1 on a good band).
+    pub magnitudes: Vec<f64>,
+}
+
 impl LevelSetGrid {
     /// Whether batches of point queries ([`sample`](Self::sample),
     /// [`gradients`](Self::gradients), [`normals`](Self::normals)) take the AVX-512 kernels in
@@ -101,17 +111,20 @@ impl LevelSetGrid {
     /// use levelset_grid::LevelSetGrid;
     /// use glam::DVec3;
     /// let g = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.1, 3.0)?;
-    /// let (n, mag) = g.normals(&[DVec3::new(0.0, 3.0, 4.0)])?;
-    /// assert!(n[0].angle_between(DVec3::new(0.0, 0.6, 0.8)).to_degrees() < 0.05);
-    /// assert!((mag[0] - 1.0).abs() < 0.01);
+    /// let n = g.normals(&[DVec3::new(0.0, 3.0, 4.0)])?;
+    /// assert!(n.normals[0].angle_between(DVec3::new(0.0, 0.6, 0.8)).to_degrees() < 0.05);
+    /// assert!((n.magnitudes[0] - 1.0).abs() < 0.01);
     /// # Ok::<(), levelset_grid::Error>(())
     /// ```
-    pub fn normals(&self, points: &[DVec3]) -> Result<(Vec<DVec3>, Vec<f64>)> {
+    pub fn normals(&self, points: &[DVec3]) -> Result<SurfaceNormals> {
         let mut normals = vec![DVec3::ZERO; points.len()];
         let mut magnitudes = vec![0.0; points.len()];
         self.inner
             .normals_into(points, &mut normals, &mut magnitudes, point_kernel())?;
-        Ok((normals, magnitudes))
+        Ok(SurfaceNormals {
+            normals,
+            magnitudes,
+        })
     }
 
     /// The part's extent along `axis` (world units): the lowest and highest surface position,

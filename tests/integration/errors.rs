@@ -228,11 +228,11 @@ fn bad_voxel_sizes_are_invalid_parameters() {
 #[test]
 fn half_width_below_one_is_an_invalid_parameter() {
     let mesh = sphere_mesh();
-    for w in [0.5f32, 0.0, -1.0, f32::NAN] {
+    for w in [0.5, 0.0, -1.0, f64::NAN] {
         let e = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.5).half_width(w)).unwrap_err();
         assert!(matches!(e, Error::InvalidParameter { .. }), "{w}: {e:?}");
         assert!(e.to_string().contains("at least 1 voxel"), "{e}");
-        let e = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.5, f64::from(w)).unwrap_err();
+        let e = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.5, w).unwrap_err();
         assert!(
             matches!(
                 e,

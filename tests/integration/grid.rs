@@ -67,6 +67,38 @@ fn sphere_centre_is_minus_background_and_surface_is_zero() {
     );
 }
 
+/// The half width reads back as it was asked for, without the f32 noise of the background
+/// (0.6f32 / 0.2 = 3.0000001192092896), from primitives and from meshes.
+#[test]
+fn half_width_reads_back_exactly() {
+    for h in [0.05, 0.1, 0.2, 0.3, 0.7] {
+        for w in [1.5, 3.0, 10.0] {
+            let g = LevelSetGrid::sphere(DVec3::ZERO, 2.0, h, w).unwrap();
+            assert_eq!(g.half_width(), w, "sphere at h = {h}");
+            let g = LevelSetGrid::cuboid(DVec3::splat(-1.0), DVec3::splat(1.3), h, w).unwrap();
+            assert_eq!(g.half_width(), w, "box at h = {h}");
+        }
+        // OpenVDB's sphere needs more than one voxel; the wrapper says so before it is asked.
+        let e = LevelSetGrid::sphere(DVec3::ZERO, 2.0, h, 1.0).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::InvalidParameter {
+                    name: "half_width",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+    }
+    let cube = levelset_grid::TriangleMesh::cylinder(glam::Vec3::ZERO, 1.3, 2.1, 24).unwrap();
+    for w in [1.0, 3.0, 4.5] {
+        let s = levelset_grid::BuildSettings::new(0.2).half_width(w);
+        let g = LevelSetGrid::from_mesh(&cube, &s).unwrap();
+        assert_eq!(g.half_width(), w, "cylinder mesh");
+    }
+}
+
 #[test]
 fn sphere_gradient_is_unit_in_the_band() {
     let h = 0.2;
@@ -194,7 +226,10 @@ fn batches_read_inside_tiles_like_single_points() {
 fn assert_batch_is_single_points(g: &LevelSetGrid, pts: &[DVec3]) {
     let bits = |v: DVec3| v.to_array().map(f64::to_bits);
     let grad = g.gradients(pts).unwrap();
-    let (n, mag) = g.normals(pts).unwrap();
+    let levelset_grid::SurfaceNormals {
+        normals: n,
+        magnitudes: mag,
+    } = g.normals(pts).unwrap();
     let s = g.sample(pts).unwrap();
     for (i, p) in pts.iter().enumerate() {
         let one = std::slice::from_ref(p);
@@ -203,7 +238,10 @@ fn assert_batch_is_single_points(g: &LevelSetGrid, pts: &[DVec3]) {
             g.sample(one).unwrap()[0].to_bits(),
             "sample at {p}"
         );
-        let (n1, m1) = g.normals(one).unwrap();
+        let levelset_grid::SurfaceNormals {
+            normals: n1,
+            magnitudes: m1,
+        } = g.normals(one).unwrap();
         assert_eq!(
             bits(grad[i]),
             bits(g.gradients(one).unwrap()[0]),
@@ -250,7 +288,10 @@ fn non_finite_and_far_points() {
     ];
     let s = g.sample(&pts).unwrap();
     let grad = g.gradients(&pts).unwrap();
-    let (n, mag) = g.normals(&pts).unwrap();
+    let levelset_grid::SurfaceNormals {
+        normals: n,
+        magnitudes: mag,
+    } = g.normals(&pts).unwrap();
     for i in 0..2 {
         assert!(s[i].is_nan() && grad[i].is_nan() && n[i].is_nan() && mag[i].is_nan());
     }

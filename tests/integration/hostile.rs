@@ -347,6 +347,38 @@ fn layer_plans_are_bounded_and_distinct() {
     assert!(e.to_string().contains("too close"), "{e}");
 }
 
+/// A range whose `from` is above its `to`, or not finite, is an error rather than no layers.
+#[test]
+fn empty_or_non_finite_slice_ranges_are_invalid_parameters() {
+    let g =
+        LevelSetGrid::from_mesh(&cube(glam::Vec3::ZERO, 10.0), &BuildSettings::new(0.5)).unwrap();
+    let plan = |from, to| {
+        let mut s = SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(1.0));
+        (s.from, s.to) = (from, to);
+        g.layer_positions(&s)
+    };
+    assert_eq!(plan(Some(2.0), Some(2.0)).unwrap().len(), 0);
+    assert_eq!(plan(Some(2.0), Some(5.0)).unwrap().len(), 3);
+    let e = plan(Some(5.0), Some(2.0)).unwrap_err();
+    assert!(
+        matches!(e, Error::InvalidParameter { name: "from", .. }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("from is above to"), "{e}");
+    for bad in [f64::NAN, f64::INFINITY] {
+        let e = plan(None, Some(bad)).unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidParameter { name: "to", .. }),
+            "{e:?}"
+        );
+        let e = plan(Some(bad), None).unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidParameter { name: "from", .. }),
+            "{e:?}"
+        );
+    }
+}
+
 #[test]
 fn parts_far_apart_slice() {
     // Two 1 mm cubes 120 m apart along x: one section holds both.

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use levelset_grid::{
     Axis, BuildSettings, CrossSection, Error, LayerPlan, LevelSetGrid, PathLayer, PathSettings,
-    Tool,
+    SurfaceNormals, Tool,
 };
 
 use crate::common::{load, models_dir, MODELS};
@@ -51,7 +51,10 @@ fn sphere_normals_at_contour_points_match_the_analytic_normal() {
         .map(|p| (p.length() - R).abs())
         .fold(0.0, f64::max);
     assert!(worst_radius <= 0.05 * H, "| |p| - R | up to {worst_radius}");
-    let (n, mag) = g.normals(&pts).unwrap();
+    let SurfaceNormals {
+        normals: n,
+        magnitudes: mag,
+    } = g.normals(&pts).unwrap();
     assert!(n.iter().all(|n| (n.length() - 1.0).abs() < 1e-12));
     let (mean, max) = angular_error(&pts, &n);
     let (mag_lo, mag_hi) = mag
@@ -70,7 +73,10 @@ fn half_width_one_sphere_needs_the_widened_band() {
     // createLevelSetSphere needs a half width > 1: 1.001 is the paper's band.
     let thin = LevelSetGrid::sphere(DVec3::ZERO, R, H, 1.001).unwrap();
     let pts = sphere_contour_points(&thin);
-    let (raw, raw_mag) = thin.normals(&pts).unwrap();
+    let SurfaceNormals {
+        normals: raw,
+        magnitudes: raw_mag,
+    } = thin.normals(&pts).unwrap();
     let (raw_mean, raw_max) = angular_error(&pts, &raw);
     let raw_min_mag = raw_mag.iter().cloned().fold(f64::MAX, f64::min);
     let wide = thin.widened(3.0).unwrap();
@@ -82,7 +88,10 @@ fn half_width_one_sphere_needs_the_widened_band() {
     // The band's existing values are kept: the surface does not move.
     let d = wide.sample(&pts).unwrap();
     let moved = d.iter().map(|d| d.abs()).fold(0.0, f64::max);
-    let (n, mag) = wide.normals(&pts).unwrap();
+    let SurfaceNormals {
+        normals: n,
+        magnitudes: mag,
+    } = wide.normals(&pts).unwrap();
     let (mean, max) = angular_error(&pts, &n);
     let min_mag = mag.iter().cloned().fold(f64::MAX, f64::min);
     eprintln!(
@@ -165,7 +174,7 @@ fn the_filter_keeps_exactly_the_points_within_the_angle() {
             continue;
         }
         nonempty += 1;
-        let (n, _) = g.normals(&pts).unwrap();
+        let n = g.normals(&pts).unwrap().normals;
         let expect_kept: Vec<DVec3> = pts
             .iter()
             .zip(&n)

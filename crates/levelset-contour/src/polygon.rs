@@ -62,6 +62,26 @@ impl Polygon {
             holes: out.collect(),
         }
     }
+
+    /// The outer boundary, then the holes.
+    pub fn rings(&self) -> impl Iterator<Item = &Ring> + '_ {
+        std::iter::once(&self.outer).chain(&self.holes)
+    }
+}
+
+/// A one-line summary: area, hole count, vertex count and perimeter (section units).
+impl std::fmt::Display for Polygon {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let holes = self.holes.len();
+        write!(
+            f,
+            "polygon of area {}, {holes} hole{}, {} points, perimeter {}",
+            self.area(),
+            if holes == 1 { "" } else { "s" },
+            self.rings().map(Ring::len).sum::<usize>(),
+            self.perimeter()
+        )
+    }
 }
 
 /// Groups disjoint, non-crossing rings (e.g. [`Contours::rings`](crate::Contours::rings)) into
@@ -128,6 +148,19 @@ mod tests {
             r.reverse();
         }
         r
+    }
+
+    #[test]
+    fn rings_and_display() {
+        let p = Polygon {
+            outer: square(0.0, 2.0, true),
+            holes: vec![square(0.0, 1.0, false)],
+        };
+        assert_eq!(p.rings().count(), 2);
+        assert_eq!(
+            p.to_string(),
+            "polygon of area 12, 1 hole, 8 points, perimeter 24"
+        );
     }
 
     #[test]

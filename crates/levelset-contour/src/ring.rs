@@ -141,6 +141,47 @@ impl Ring {
     pub fn map(&self, f: impl FnMut(DVec2) -> DVec2) -> Ring {
         Ring::new(self.points.iter().copied().map(f).collect())
     }
+
+    /// The vertices in order (the closing edge implicit).
+    pub fn iter(&self) -> std::iter::Copied<std::slice::Iter<'_, DVec2>> {
+        self.points.iter().copied()
+    }
+}
+
+impl<'a> IntoIterator for &'a Ring {
+    type Item = DVec2;
+    type IntoIter = std::iter::Copied<std::slice::Iter<'a, DVec2>>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl IntoIterator for Ring {
+    type Item = DVec2;
+    type IntoIter = std::vec::IntoIter<DVec2>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.points.into_iter()
+    }
+}
+
+/// A one-line summary: vertex count, winding, signed area and perimeter (section units).
+impl std::fmt::Display for Ring {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let winding = if self.is_clockwise() {
+            "clockwise"
+        } else {
+            "counter-clockwise"
+        };
+        write!(
+            f,
+            "ring of {} points, {winding}, area {}, perimeter {}",
+            self.len(),
+            self.signed_area(),
+            self.perimeter()
+        )
+    }
 }
 
 #[cfg(test)]
@@ -154,6 +195,19 @@ mod tests {
             DVec2::new(2.0, 2.0),
             DVec2::new(2.0, 0.0),
         ])
+    }
+
+    #[test]
+    fn iterates_and_displays() {
+        let r = square();
+        assert_eq!(r.iter().collect::<Vec<_>>(), r.points);
+        assert_eq!((&r).into_iter().count(), 4);
+        let sum: DVec2 = r.clone().into_iter().sum();
+        assert_eq!(sum, DVec2::new(4.0, 4.0));
+        assert_eq!(
+            r.to_string(),
+            "ring of 4 points, clockwise, area -4, perimeter 8"
+        );
     }
 
     #[test]

@@ -284,7 +284,7 @@ fn read_mesh(path: &Path, scale: f64) -> CliResult<TriangleMesh> {
 }
 
 fn build(mesh: &TriangleMesh, args: &BuildArgs) -> CliResult<(LevelSetGrid, Duration)> {
-    let mut settings = BuildSettings::new(args.voxel).half_width(args.half_width as f32);
+    let mut settings = BuildSettings::new(args.voxel).half_width(args.half_width);
     let pb = bar(1000, "building");
     if let Some(pb) = &pb {
         let pb = pb.clone();
