@@ -463,6 +463,18 @@ inline v4f load4(const float *p) {
     return v;
 }
 
+// Lanes S..S+3 of the eight lanes of a then b. __builtin_shufflevector is Clang's and GCC's
+// from 12 on; GCC 11 has only __builtin_shuffle, which takes the lane indices as a vector.
+template <int S>
+inline v4f lanes_from(v4f a, v4f b) {
+#if defined(__clang__) || __GNUC__ >= 12
+    return __builtin_shufflevector(a, b, S, S + 1, S + 2, S + 3);
+#else
+    typedef int32_t v4i_mask __attribute__((vector_size(16)));
+    return __builtin_shuffle(a, b, v4i_mask{S, S + 1, S + 2, S + 3});
+#endif
+}
+
 // The leaves of a stencil block addressed as one array: voxel (x, y, z) of the block's frame,
 // counted from the origin of lo's leaf (each index below 16), is at address
 // Q[x >> 3][y >> 3][z >> 3] + sizeof(float) (64x + 8y + z). A row's address is then a table
@@ -497,9 +509,8 @@ __attribute__((always_inline)) inline void gather_rows(v4f (&R)[4][4], const Blo
         if constexpr (S == 0) {
             R[i][j] = at(q[0] + o + sizeof(float) * l2);
         } else {
-            R[i][j] = __builtin_shufflevector(at(q[0] + o + 4 * sizeof(float)),
-                                              at(q[1] + o + 8 * sizeof(float)), S, S + 1, S + 2,
-                                              S + 3);
+            R[i][j] = lanes_from<S>(at(q[0] + o + 4 * sizeof(float)),
+                                    at(q[1] + o + 8 * sizeof(float)));
         }
     };
     for (int t = 1; t < 3; ++t) {
