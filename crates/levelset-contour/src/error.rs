@@ -29,6 +29,9 @@ pub enum ContourError {
     /// `min_area` is negative or NaN.
     #[error("min_area must be >= 0, got {0}")]
     InvalidMinArea(f64),
+    /// `feature_angle_deg` is not in the open interval (0, 180) degrees.
+    #[error("feature angle must be in (0, 180) degrees, got {0}")]
+    InvalidFeatureAngle(f64),
     /// A walk reached an edge crossing that another walk had already used. It cannot happen
     /// when [`ScalarField::value`](crate::ScalarField::value) is a pure function; it guards
     /// against fields whose values change between reads.

@@ -68,7 +68,10 @@ pub use polygon::{assemble_polygons, Polygon};
 pub use ring::{BBox, Ring};
 pub use simplify::simplify_rings;
 pub use tiled::{Tile, TiledField, TILE};
-pub use trace::{trace, Contours, TraceOptions, DEFAULT_MIN_AREA, EDGE_MARGIN, MERGE_DISTANCE};
+pub use trace::{
+    trace, Contours, TraceOptions, CORNER_MARGIN, DEFAULT_FEATURE_ANGLE_DEG, DEFAULT_MIN_AREA,
+    EDGE_MARGIN, MERGE_DISTANCE,
+};
 
 /// The README's example, compiled as a doctest so that it stays true.
 #[cfg(doctest)]

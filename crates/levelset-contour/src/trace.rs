@@ -25,6 +25,17 @@ pub const EDGE_MARGIN: f64 = 1e-9;
 /// two crossings coincide.
 pub const MERGE_DISTANCE: f64 = 1e-12;
 
+/// Default [`TraceOptions::feature_angle_deg`]: a corner is placed where the normals at a
+/// cell's two crossings turn by more than this, in degrees.
+///
+/// A circle of radius r cells turns by about 57°/r per cell, so curves of radius above 2
+/// cells are traced as before; a 90° box corner or a 60° hexagon corner turns well past it.
+pub const DEFAULT_FEATURE_ANGLE_DEG: f64 = 30.0;
+
+/// Corner points are kept at least this far (lattice cells) inside their cell, so that the
+/// two segments through a corner stay in the cell's interior and meet no other segment.
+pub const CORNER_MARGIN: f64 = 1e-6;
+
 /// What to trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TraceOptions {
@@ -33,6 +44,13 @@ pub struct TraceOptions {
     /// Rings with |area| below this (lattice cells²) are dropped and counted in
     /// [`Contours::dropped_specks`].
     pub min_area: f64,
+    /// Feature-sensitive corners: where the field's normals at a cell's entry and exit
+    /// crossings differ by more than this angle (degrees, in (0, 180)), the ring also passes
+    /// through the intersection of the two tangent lines, clamped into the cell, or into the
+    /// near quarter of a neighbouring cell without sign change where a tip pokes between two
+    /// samples (the 2D form of Kobbelt et al. 2001). `None` joins the crossings by one straight segment (classic
+    /// marching squares). Saddle cells never get a corner.
+    pub feature_angle_deg: Option<f64>,
 }
 
 impl Default for TraceOptions {
@@ -40,6 +58,7 @@ impl Default for TraceOptions {
         Self {
             level: 0.0,
             min_area: DEFAULT_MIN_AREA,
+            feature_angle_deg: Some(DEFAULT_FEATURE_ANGLE_DEG),
         }
     }
 }
@@ -50,6 +69,14 @@ impl TraceOptions {
         Self {
             level,
             ..Self::default()
+        }
+    }
+
+    /// These options without feature corners: every point on a cell edge.
+    pub fn without_corners(self) -> Self {
+        Self {
+            feature_angle_deg: None,
+            ..self
         }
     }
 }
@@ -72,6 +99,12 @@ pub struct Contours {
 /// * Points lie on cell edges at the linear crossing `t = (level - a) / (b - a)` (f64),
 ///   kept [`EDGE_MARGIN`] away from lattice points; consecutive points within
 ///   [`MERGE_DISTANCE`] are merged; the first point is not repeated.
+/// * With [`TraceOptions::feature_angle_deg`] (the default), a cell whose two crossings'
+///   normals turn by more than that angle gets one more point strictly inside it, at the
+///   intersection of the tangent lines (see [`TraceOptions::feature_angle_deg`]). The normal at a
+///   crossing is the gradient of the field on the far side of its edge, away from the cell:
+///   near a corner those samples see the face that runs through the crossing, where the cell's
+///   own samples blend both faces.
 /// * Saddle cells are resolved by the bilinear centre value (asymptotic decider), the same
 ///   from either side, so rings never cross or touch.
 /// * Rings close at the field's border (outside the domain the field reads as outside).
@@ -83,6 +116,7 @@ pub struct Contours {
 ///
 /// # Errors
 /// [`ContourError::NonFiniteLevel`], [`ContourError::InvalidMinArea`],
+/// [`ContourError::InvalidFeatureAngle`],
 /// [`ContourError::InvalidBand`], [`ContourError::LevelOutsideBand`] for bad requests;
 /// [`ContourError::InconsistentField`] if the field's values change while tracing.
 pub fn trace(
@@ -96,6 +130,11 @@ pub fn trace(
     if opts.min_area.is_nan() || opts.min_area < 0.0 {
         return Err(ContourError::InvalidMinArea(opts.min_area));
     }
+    let feature_cos = match opts.feature_angle_deg {
+        Some(a) if a > 0.0 && a < 180.0 => Some(a.to_radians().cos()),
+        Some(a) => return Err(ContourError::InvalidFeatureAngle(a)),
+        None => None,
+    };
     if let Some((lo, hi)) = field.band() {
         if lo.is_nan() || hi.is_nan() || lo >= hi {
             return Err(ContourError::InvalidBand { lo, hi });
@@ -109,6 +148,7 @@ pub fn trace(
         field,
         level,
         min_area: opts.min_area,
+        feature_cos,
         horizontal: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
         vertical: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
         queue: VecDeque::new(),
@@ -145,10 +185,24 @@ fn edge_key(i: i32, j: i32, edge: u8) -> EdgeKey {
     }
 }
 
+/// Appends `p` unless it coincides with the last point (only through rounding at huge
+/// coordinates).
+#[inline]
+fn push_point(points: &mut Vec<DVec2>, p: DVec2) {
+    if !points
+        .last()
+        .is_some_and(|q| q.distance_squared(p) < MERGE_DISTANCE * MERGE_DISTANCE)
+    {
+        points.push(p);
+    }
+}
+
 struct Tracer<'a, F: ?Sized> {
     field: &'a F,
     level: f64,
     min_area: f64,
+    /// Cosine of the feature angle; `None`: no corners.
+    feature_cos: Option<f64>,
     /// Visited crossings on horizontal / vertical edges (per crossing, not per cell: a ring
     /// may pass a saddle cell twice).
     horizontal: FxHashSet<u64>,
@@ -246,7 +300,10 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
     fn walk(&mut self, start: Entry, mut v: [f64; 4]) -> Result<(), ContourError> {
         let start_key = edge_key(start.i, start.j, start.edge);
         self.visit(start_key);
-        let mut points = vec![self.crossing(start.i, start.j, &v, start.edge)];
+        let first = self.crossing(start.i, start.j, &v, start.edge);
+        let mut points = vec![first];
+        // The crossing this cell was entered through (before any merge).
+        let mut entry = first;
         let Entry {
             mut i,
             mut j,
@@ -254,7 +311,8 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         } = start;
         loop {
             let case = self.case(&v);
-            let exit = if is_saddle(case) {
+            let saddle = is_saddle(case);
+            let exit = if saddle {
                 let other = (edge + 2) % 4;
                 if !self.is_visited(edge_key(i, j, other)) {
                     self.queue.push_back(Entry { i, j, edge: other });
@@ -272,20 +330,25 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
                 return Err(ContourError::InconsistentField { i, j });
             }
             let key = edge_key(i, j, exit);
-            if key == start_key {
-                break;
-            }
-            if !self.visit(key) {
+            let closing = key == start_key;
+            if !closing && !self.visit(key) {
                 return Err(ContourError::InconsistentField { i: key.1, j: key.2 });
             }
-            let p = self.crossing(i, j, &v, exit);
-            // Coincident with the previous point only through rounding at huge coordinates.
-            if !points
-                .last()
-                .is_some_and(|q| q.distance_squared(p) < MERGE_DISTANCE * MERGE_DISTANCE)
-            {
-                points.push(p);
+            let p = if closing {
+                first
+            } else {
+                self.crossing(i, j, &v, exit)
+            };
+            if let Some(cos) = self.feature_cos.filter(|_| !saddle) {
+                if let Some(c) = self.corner(i, j, &v, (entry, edge), (p, exit), cos) {
+                    push_point(&mut points, c);
+                }
             }
+            if closing {
+                break;
+            }
+            push_point(&mut points, p);
+            entry = p;
             match exit {
                 0 => j -= 1,
                 1 => i += 1,
@@ -297,6 +360,148 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         }
         self.finish(points);
         Ok(())
+    }
+
+    /// The tangent line at crossing `p` on edge `edge` of cell `(i, j)` (corners `v`), as
+    /// its unit normal `n` and offset `n·x` (lattice cells), fitted to the samples beyond the
+    /// edge, outside the cell. The gradient is the edge's difference along it and the one-sided
+    /// differences into the neighbouring cell across it, interpolated at `p`; the line passes
+    /// where that plane through the neighbour's far samples reaches the level. Beside a corner
+    /// inside this cell those samples see the one face that runs through `p`, where the cell's
+    /// own samples measure distances to the other face or to the corner point, and the linear
+    /// crossing itself is pulled towards the corner's chord. `None` for a zero or non-finite
+    /// gradient.
+    fn face_line(&self, i: i32, j: i32, v: &[f64; 4], p: DVec2, edge: u8) -> Option<(DVec2, f64)> {
+        let f = |a: i32, b: i32| self.field.value(a, b);
+        let (tu, tv) = (p.x - f64::from(i), p.y - f64::from(j));
+        let lerp = |t: f64, a: f64, b: f64| (1.0 - t) * a + t * b;
+        // The far samples (positions and values) and the gradient.
+        let (q0, q1, t, g) = match edge {
+            0 => {
+                let (a, b) = (f(i, j - 1), f(i + 1, j - 1));
+                let g = DVec2::new(v[1] - v[0], lerp(tu, v[0] - a, v[1] - b));
+                (((i, j - 1), a), ((i + 1, j - 1), b), tu, g)
+            }
+            1 => {
+                let (a, b) = (f(i + 2, j), f(i + 2, j + 1));
+                let g = DVec2::new(lerp(tv, a - v[1], b - v[2]), v[2] - v[1]);
+                (((i + 2, j), a), ((i + 2, j + 1), b), tv, g)
+            }
+            2 => {
+                let (a, b) = (f(i, j + 2), f(i + 1, j + 2));
+                let g = DVec2::new(v[2] - v[3], lerp(tu, a - v[3], b - v[2]));
+                (((i, j + 2), a), ((i + 1, j + 2), b), tu, g)
+            }
+            _ => {
+                let (a, b) = (f(i - 1, j), f(i - 1, j + 1));
+                let g = DVec2::new(lerp(tv, v[0] - a, v[3] - b), v[3] - v[0]);
+                (((i - 1, j), a), ((i - 1, j + 1), b), tv, g)
+            }
+        };
+        let len = g.length();
+        let n = g / len;
+        if !n.is_finite() || len == 0.0 {
+            return None;
+        }
+        let offset = |((x, y), value): ((i32, i32), f64)| {
+            n.dot(DVec2::new(f64::from(x), f64::from(y))) - (value - self.level) / len
+        };
+        let c = lerp(t, offset(q0), offset(q1));
+        c.is_finite().then_some((n, c))
+    }
+
+    /// The feature corner between entry crossing `a` and exit crossing `b` of cell `(i, j)`,
+    /// if their normals turn by more than the feature angle (`cos`): the intersection of the
+    /// two [`face_line`](Self::face_line)s, placed by [`place_corner`](Self::place_corner).
+    /// `None` where the normals are not finite, nearly parallel or antiparallel, where the
+    /// intersection lies behind either crossing along the direction of travel, or where the
+    /// corner would be collinear with the crossings: then the two segments stay in the
+    /// cell's interior (or the pentagon of `place_corner`) and turn one way, so the ring stays
+    /// simple and meets no other ring.
+    fn corner(
+        &self,
+        i: i32,
+        j: i32,
+        v: &[f64; 4],
+        (a, ea): (DVec2, u8),
+        (b, eb): (DVec2, u8),
+        cos: f64,
+    ) -> Option<DVec2> {
+        let (na, ca) = self.face_line(i, j, v, a, ea)?;
+        let (nb, cb) = self.face_line(i, j, v, b, eb)?;
+        let det = na.perp_dot(nb);
+        if na.dot(nb) >= cos || det.abs() < 1e-6 {
+            return None;
+        }
+        let c = DVec2::new(ca * nb.y - cb * na.y, na.x * cb - nb.x * ca) / det;
+        // Direction of travel: material (decreasing values) on the right.
+        let (ta, tb) = (DVec2::new(na.y, -na.x), DVec2::new(nb.y, -nb.x));
+        if !c.is_finite() || (c - a).dot(ta) <= 0.0 || (b - c).dot(tb) <= 0.0 {
+            return None;
+        }
+        let c = self.place_corner(i, j, v, c);
+        let turn = (c - a).perp_dot(b - c);
+        (turn.abs() > CORNER_MARGIN * CORNER_MARGIN).then_some(c)
+    }
+
+    /// Where the corner `c` of cell `(i, j)` goes: into the cell, [`CORNER_MARGIN`] inside
+    /// it; or, when `c` lies beyond an edge whose neighbouring cell has no sign change (a tip
+    /// that pokes between two samples of one side), into the quarter triangle of that
+    /// neighbour on the shared edge, with the neighbour's centre as its apex. The cell and
+    /// such a triangle make a convex pentagon that holds no other segment, and the four
+    /// cells around an empty cell claim disjoint triangles of it.
+    fn place_corner(&self, i: i32, j: i32, v: &[f64; 4], c: DVec2) -> DVec2 {
+        let m = CORNER_MARGIN;
+        let o = DVec2::new(f64::from(i), f64::from(j));
+        let q = c - o;
+        // Excess beyond each edge (0 bottom, 1 right, 2 top, 3 left), as in `cases`.
+        let excess = [-q.y, q.x - 1.0, q.y - 1.0, -q.x];
+        let (edge, &out) = excess
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        let inside = o + q.clamp(DVec2::splat(m), DVec2::splat(1.0 - m));
+        if out < m {
+            return inside;
+        }
+        let side = |x: f64| x < self.level;
+        let f = |a: i32, b: i32| side(self.field.value(a, b));
+        // The neighbour's two far samples, the shared edge's two corners, the along-edge
+        // coordinate and the direction into the neighbour.
+        let (far, near, along, step) = match edge {
+            0 => (
+                [f(i, j - 1), f(i + 1, j - 1)],
+                [v[0], v[1]],
+                q.x,
+                DVec2::NEG_Y,
+            ),
+            1 => ([f(i + 2, j), f(i + 2, j + 1)], [v[1], v[2]], q.y, DVec2::X),
+            2 => ([f(i, j + 2), f(i + 1, j + 2)], [v[3], v[2]], q.x, DVec2::Y),
+            _ => (
+                [f(i - 1, j), f(i - 1, j + 1)],
+                [v[0], v[3]],
+                q.y,
+                DVec2::NEG_X,
+            ),
+        };
+        let s0 = side(near[0]);
+        if side(near[1]) != s0 || far[0] != s0 || far[1] != s0 {
+            return inside;
+        }
+        let along = along.clamp(m, 1.0 - m);
+        let depth = out.min(along.min(1.0 - along) - m);
+        if depth < m {
+            return inside;
+        }
+        // The point on the shared edge at `along`, then `depth` into the neighbour.
+        let base = match edge {
+            0 => o + DVec2::new(along, 0.0),
+            1 => o + DVec2::new(1.0, along),
+            2 => o + DVec2::new(along, 1.0),
+            _ => o + DVec2::new(0.0, along),
+        };
+        base + step * depth
     }
 
     fn finish(&mut self, mut points: Vec<DVec2>) {

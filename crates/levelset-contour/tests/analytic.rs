@@ -157,6 +157,8 @@ fn single_saddle_uses_the_centre_value() {
 
 #[test]
 fn checkerboards() {
+    // Crossings on the lattice edges, checked without corners.
+    let plain = TraceOptions::default().without_corners();
     let board = |inside: f32| {
         DenseField::from_fn(
             [0, 0],
@@ -166,14 +168,14 @@ fn checkerboards() {
         )
     };
     // Centre exactly 0 → outside: every inside sample is its own diamond.
-    let c = trace(&board(-1.0), &TraceOptions::default()).unwrap();
+    let c = trace(&board(-1.0), &plain).unwrap();
     assert_eq!(c.rings.len(), 18);
     assert!(c.rings.iter().all(Ring::is_clockwise));
     check_simple_disjoint(&c.rings).unwrap();
     check_edge_coverage(&board(-1.0), &c.rings, 0.0, [0, 0], [5, 5]).unwrap();
     // Centre negative → inside: one connected region, outside samples become holes.
     let f = board(-1.5);
-    let c = trace(&f, &TraceOptions::default()).unwrap();
+    let c = trace(&f, &plain).unwrap();
     check_simple_disjoint(&c.rings).unwrap();
     check_winding_parity(&c.rings).unwrap();
     check_edge_coverage(&f, &c.rings, 0.0, [0, 0], [5, 5]).unwrap();
@@ -185,6 +187,8 @@ fn checkerboards() {
 
 #[test]
 fn ring_through_one_saddle_twice_is_not_cut_short() {
+    // Crossings on the lattice edges, checked without corners.
+    let plain = TraceOptions::default().without_corners();
     // A "C" of inside samples whose tips (1,1) and (2,2) meet diagonally in saddle cell (1,1).
     let c_shape = |inside: f32| {
         let ins = [(1, 1), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2), (2, 2)];
@@ -197,7 +201,7 @@ fn ring_through_one_saddle_twice_is_not_cut_short() {
         })
     };
     let f = c_shape(-1.0);
-    let c = trace(&f, &TraceOptions::default()).unwrap();
+    let c = trace(&f, &plain).unwrap();
     assert_eq!(c.rings.len(), 1, "separated saddle: one ring around the C");
     check_simple_disjoint(&c.rings).unwrap();
     check_edge_coverage(&f, &c.rings, 0.0, [0, 0], [4, 3]).unwrap();
@@ -211,7 +215,7 @@ fn ring_through_one_saddle_twice_is_not_cut_short() {
         "the ring crosses all four edges of the saddle cell"
     );
     let f = c_shape(-2.0);
-    let c = trace(&f, &TraceOptions::default()).unwrap();
+    let c = trace(&f, &plain).unwrap();
     assert_eq!(
         c.rings.len(),
         2,
@@ -244,10 +248,12 @@ fn exact_zeros_count_as_outside() {
 
 #[test]
 fn deterministic_and_border_closing() {
+    // Crossings on the lattice edges, checked without corners.
+    let plain = TraceOptions::default().without_corners();
     // Material touching the domain border closes along the padding.
     let f = DenseField::from_fn([-3, 4], 7, 5, |_, _| -1.0);
-    let a = trace(&f, &TraceOptions::default()).unwrap();
-    let b = trace(&f, &TraceOptions::default()).unwrap();
+    let a = trace(&f, &plain).unwrap();
+    let b = trace(&f, &plain).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.rings.len(), 1);
     let bb = a.rings[0].bbox();
@@ -381,4 +387,91 @@ fn fields_and_results_are_thread_safe() {
     send_sync::<Contours>();
     send_sync::<Polygon>();
     send_sync::<ContourError>();
+}
+
+/// Signed distance (cells) to a convex polygon with vertices counter-clockwise.
+fn convex_sdf(poly: &[DVec2], p: DVec2) -> f64 {
+    let n = poly.len();
+    let (mut inside, mut outside) = (f64::NEG_INFINITY, f64::INFINITY);
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let e = b - a;
+        inside = inside.max((p - a).dot(DVec2::new(e.y, -e.x).normalize()));
+        let t = ((p - a).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+        outside = outside.min((p - (a + e * t)).length());
+    }
+    if inside > 0.0 {
+        outside
+    } else {
+        inside
+    }
+}
+
+/// Mean and worst distance from an exact corner to the nearest ring point, and worst distance
+/// of a ring point more than 1.5 cells from every corner to the polygon's boundary, over
+/// offsets and turns of a 20 × 12 rectangle and a hexagon of circumradius 12.
+fn corner_errors(feature: Option<f64>) -> (f64, f64, f64) {
+    let (mut sum, mut count, mut worst, mut face) = (0.0, 0.0, 0.0f64, 0.0f64);
+    for k in 0..24 {
+        let turn = f64::from(k) * 0.13;
+        let c = DVec2::new(
+            20.0 + 0.37 * f64::from(k % 5),
+            20.0 + 0.23 * f64::from(k % 7),
+        );
+        let poly: Vec<DVec2> = if k % 2 == 0 {
+            [(-10.0, -6.0), (10.0, -6.0), (10.0, 6.0), (-10.0, 6.0)]
+                .map(|(x, y)| c + DVec2::from_angle(turn).rotate(DVec2::new(x, y)))
+                .to_vec()
+        } else {
+            (0..6)
+                .map(|m| c + 12.0 * DVec2::from_angle(turn + PI / 3.0 * f64::from(m)))
+                .collect()
+        };
+        let f = DenseField::from_fn([0, 0], 41, 41, |i, j| {
+            convex_sdf(&poly, DVec2::new(f64::from(i), f64::from(j))).clamp(-3.0, 3.0) as f32
+        })
+        .with_band(-3.0, 3.0);
+        let opts = TraceOptions {
+            feature_angle_deg: feature,
+            ..TraceOptions::default()
+        };
+        let rings = trace(&f, &opts).unwrap().rings;
+        assert_eq!(rings.len(), 1);
+        for &q in &poly {
+            let d = rings[0]
+                .points
+                .iter()
+                .map(|p| p.distance(q))
+                .fold(f64::INFINITY, f64::min);
+            (sum, count, worst) = (sum + d, count + 1.0, worst.max(d));
+        }
+        for &p in &rings[0].points {
+            if poly.iter().all(|q| q.distance(p) > 1.5) {
+                face = face.max(convex_sdf(&poly, p).abs());
+            }
+        }
+    }
+    (sum / count, worst, face)
+}
+
+#[test]
+fn feature_corners_come_closer_to_the_exact_corners() {
+    let (plain_mean, plain_worst, plain_face) = corner_errors(None);
+    let (mean, worst, face) = corner_errors(Some(DEFAULT_FEATURE_ANGLE_DEG));
+    eprintln!(
+        "corner error mean/worst (cells): without corners {plain_mean:.3}/{plain_worst:.3}, \
+         with {mean:.3}/{worst:.3}; faces {plain_face:.4} / {face:.4}"
+    );
+    assert!(
+        plain_mean > 0.3,
+        "marching squares cuts corners: {plain_mean}"
+    );
+    assert!(
+        mean < 0.5 * plain_mean && worst < plain_worst,
+        "corners {mean}, {worst}"
+    );
+    assert!(
+        face <= plain_face + 1e-9 && face < 0.01,
+        "face error {face} cells"
+    );
 }

@@ -96,6 +96,11 @@ fn the_tracer_on_arbitrary_fields_returns_rings_or_errors() {
         let opts = TraceOptions {
             level,
             min_area: if rng.below(2) == 0 { 0.0 } else { 0.25 },
+            feature_angle_deg: match rng.below(3) {
+                0 => None,
+                1 => Some(30.0),
+                _ => Some(1.0 + 178.0 * rng.below(1000) as f64 / 1000.0),
+            },
         };
         let run = std::panic::catch_unwind(|| trace(&field, &opts));
         let out = run.unwrap_or_else(|_| panic!("case {seed} panicked: {field:?} level {level}"));

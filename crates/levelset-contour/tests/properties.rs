@@ -49,6 +49,7 @@ fn keep_all(level: f64) -> TraceOptions {
     TraceOptions {
         level,
         min_area: 0.0,
+        ..TraceOptions::default()
     }
 }
 
@@ -72,8 +73,16 @@ proptest! {
         }
         check_simple_disjoint(&out.rings).map_err(TestCaseError::fail)?;
         check_winding_parity(&out.rings).map_err(TestCaseError::fail)?;
+        // Crossings are where marching squares puts them; corners only add points.
+        let plain = trace(&c.field, &keep_all(c.level).without_corners()).unwrap();
         let (lo, hi) = extent(&c.field);
-        check_edge_coverage(&c.field, &out.rings, c.level, lo, hi).map_err(TestCaseError::fail)?;
+        check_edge_coverage(&c.field, &plain.rings, c.level, lo, hi).map_err(TestCaseError::fail)?;
+        check_corners(&out.rings, &plain.rings).map_err(TestCaseError::fail)?;
+        for r in &plain.rings {
+            check_ring_basic(r).map_err(TestCaseError::fail)?;
+        }
+        check_simple_disjoint(&plain.rings).map_err(TestCaseError::fail)?;
+        check_winding_parity(&plain.rings).map_err(TestCaseError::fail)?;
         // Same field, same rings in the same order.
         prop_assert_eq!(&trace(&c.field, &keep_all(c.level)).unwrap(), &out);
     }
@@ -175,5 +184,87 @@ proptest! {
         let before: usize = rings.iter().map(Ring::len).sum();
         let after: usize = simple.iter().map(Ring::len).sum();
         prop_assert!(after < before || before == 0);
+    }
+}
+
+/// Signed distance (cells) to a convex polygon given by its vertices counter-clockwise: exact
+/// inside (the largest face distance) and outside (the distance to the nearest edge).
+fn convex_sdf(poly: &[DVec2], p: DVec2) -> f64 {
+    let n = poly.len();
+    let mut inside = f64::NEG_INFINITY;
+    let mut outside = f64::INFINITY;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let e = b - a;
+        let normal = DVec2::new(e.y, -e.x).normalize();
+        inside = inside.max((p - a).dot(normal));
+        let t = ((p - a).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+        outside = outside.min((p - (a + e * t)).length());
+    }
+    if inside > 0.0 {
+        outside
+    } else {
+        inside
+    }
+}
+
+/// Regular polygon with `n` vertices, circumradius `r`, turned by `turn` radians.
+fn regular(c: DVec2, r: f64, n: usize, turn: f64) -> Vec<DVec2> {
+    (0..n)
+        .map(|k| {
+            let a = turn + std::f64::consts::TAU * k as f64 / n as f64;
+            c + r * DVec2::new(a.cos(), a.sin())
+        })
+        .collect()
+}
+
+/// Unions and differences of turned boxes, triangles and hexagons: sharp corners, convex and
+/// concave, close to each other and to thin walls, where the corners do the most.
+fn sharp_shapes() -> impl Strategy<Value = DenseField> {
+    let shape = (
+        (4.0f64..36.0, 4.0f64..36.0),
+        1.0f64..12.0,
+        prop::sample::select(vec![3usize, 4, 6]),
+        0.0f64..std::f64::consts::TAU,
+        any::<bool>(),
+    );
+    prop::collection::vec(shape, 1..6).prop_map(|shapes| {
+        DenseField::from_fn([0, 0], 40, 40, |i, j| {
+            let p = DVec2::new(f64::from(i), f64::from(j));
+            let d = shapes
+                .iter()
+                .fold(f64::INFINITY, |d, &((x, y), r, n, turn, cut)| {
+                    let s = convex_sdf(&regular(DVec2::new(x, y), r, n, turn), p);
+                    if cut && d.is_finite() {
+                        d.max(-s)
+                    } else {
+                        d.min(s)
+                    }
+                });
+            d.clamp(-3.0, 3.0) as f32
+        })
+        .with_band(-3.0, 3.0)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn corners_keep_rings_valid_on_sharp_shapes(f in sharp_shapes(), level in -1.5f64..1.5) {
+        let opts = TraceOptions { level, min_area: 0.0, ..TraceOptions::default() };
+        let out = trace(&f, &opts).unwrap();
+        let plain = trace(&f, &opts.without_corners()).unwrap();
+        for r in &out.rings {
+            check_ring_basic(r).map_err(TestCaseError::fail)?;
+        }
+        check_simple_disjoint(&out.rings).map_err(TestCaseError::fail)?;
+        check_winding_parity(&out.rings).map_err(TestCaseError::fail)?;
+        check_corners(&out.rings, &plain.rings).map_err(TestCaseError::fail)?;
+        for k in 0..out.rings.len() {
+            prop_assert_eq!(depth(&out.rings, k), depth(&plain.rings, k));
+        }
+        let tiled = TiledField::from_dense(&f);
+        prop_assert_eq!(canonical(&trace(&tiled, &opts).unwrap().rings), canonical(&out.rings));
     }
 }

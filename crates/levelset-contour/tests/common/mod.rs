@@ -176,3 +176,59 @@ pub fn canonical(rings: &[Ring]) -> Vec<Vec<(u64, u64)>> {
     out.sort();
     out
 }
+
+/// Whether `p` lies on a lattice line (one coordinate integral).
+fn on_lattice_edge(p: DVec2) -> bool {
+    p.x == p.x.floor() || p.y == p.y.floor()
+}
+
+/// `with` (traced with feature corners) is `without` (traced without) plus corner points: the
+/// same rings in the same order, whose points off the lattice lines are exactly the extra ones;
+/// each extra point lies off the lattice lines, between two crossings on the edges of one
+/// cell, in that cell or in a 4-neighbour of it.
+pub fn check_corners(with: &[Ring], without: &[Ring]) -> Result<(), String> {
+    if with.len() != without.len() {
+        return Err(format!(
+            "{} rings with corners, {} without",
+            with.len(),
+            without.len()
+        ));
+    }
+    for (r, (a, b)) in with.iter().zip(without).enumerate() {
+        let kept: Vec<DVec2> = a
+            .points
+            .iter()
+            .copied()
+            .filter(|&p| on_lattice_edge(p))
+            .collect();
+        if kept != b.points {
+            return Err(format!(
+                "ring {r}: crossings differ from the ring without corners"
+            ));
+        }
+        let n = a.len();
+        for k in 0..n {
+            let p = a.points[k];
+            if on_lattice_edge(p) {
+                continue;
+            }
+            let (prev, next) = (a.points[(k + n - 1) % n], a.points[(k + 1) % n]);
+            let on_border = |cell: DVec2, q: DVec2| {
+                let d = q - cell;
+                on_lattice_edge(q)
+                    && (0.0..=1.0).contains(&d.x)
+                    && (0.0..=1.0).contains(&d.y)
+                    && (d.x == 0.0 || d.x == 1.0 || d.y == 0.0 || d.y == 1.0)
+            };
+            let home = p.floor();
+            let cells = [DVec2::ZERO, DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y];
+            if !cells
+                .iter()
+                .any(|&dc| on_border(home + dc, prev) && on_border(home + dc, next))
+            {
+                return Err(format!("ring {r}: corner {p} between {prev} and {next}"));
+            }
+        }
+    }
+    Ok(())
+}
