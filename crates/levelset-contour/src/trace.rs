@@ -36,6 +36,17 @@ pub const DEFAULT_FEATURE_ANGLE_DEG: f64 = 30.0;
 /// two segments through a corner stay in the cell's interior and meet no other segment.
 pub const CORNER_MARGIN: f64 = 1e-6;
 
+/// A face's plane is fitted to at most this many cells along the contour beyond a crossing.
+const FIT_CELLS: usize = 2;
+
+/// How many cells the fit walks along the contour, beyond a crossing, looking for them.
+const FIT_STEPS: usize = 8;
+
+/// A cell belongs to one face when its bilinear twist `|v0 - v1 + v2 - v3|` is below this
+/// fraction of its gradient's length: a signed distance is linear on either side of a face,
+/// and bends only where its samples see another face, an edge or a corner.
+const FIT_TWIST: f64 = 0.02;
+
 /// What to trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TraceOptions {
@@ -46,10 +57,11 @@ pub struct TraceOptions {
     pub min_area: f64,
     /// Feature-sensitive corners: where the field's normals at a cell's entry and exit
     /// crossings differ by more than this angle (degrees, in (0, 180)), the ring also passes
-    /// through the intersection of the two tangent lines, clamped into the cell, or into the
-    /// near quarter of a neighbouring cell without sign change where a tip pokes between two
-    /// samples (the 2D form of Kobbelt et al. 2001). `None` joins the crossings by one straight segment (classic
-    /// marching squares). Saddle cells never get a corner.
+    /// through the intersection of the two faces' lines (each fitted to the field a few cells
+    /// along its face), clamped into the cell, or into the near quarter of a neighbouring cell
+    /// without sign change where a tip pokes between two samples (the 2D form of Kobbelt et
+    /// al. 2001). `None` joins the crossings by one straight segment (classic marching
+    /// squares). Saddle cells never get a corner.
     pub feature_angle_deg: Option<f64>,
 }
 
@@ -101,10 +113,11 @@ pub struct Contours {
 ///   [`MERGE_DISTANCE`] are merged; the first point is not repeated.
 /// * With [`TraceOptions::feature_angle_deg`] (the default), a cell whose two crossings'
 ///   normals turn by more than that angle gets one more point strictly inside it, at the
-///   intersection of the tangent lines (see [`TraceOptions::feature_angle_deg`]). The normal at a
-///   crossing is the gradient of the field on the far side of its edge, away from the cell:
-///   near a corner those samples see the face that runs through the crossing, where the cell's
-///   own samples blend both faces.
+///   intersection of the two faces' lines (see [`TraceOptions::feature_angle_deg`]). The
+///   normal that detects the turn at a crossing is the gradient of the field on the far side
+///   of its edge, away from the cell; the line of each face is the plane fitted to the samples
+///   of the flat cells the contour passes two or more cells away along that face, where no
+///   sample sees the other face (the cell's own samples blend both).
 /// * Saddle cells are resolved by the bilinear centre value (asymptotic decider), the same
 ///   from either side, so rings never cross or touch.
 /// * Rings close at the field's border (outside the domain the field reads as outside).
@@ -410,9 +423,84 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         c.is_finite().then_some((n, c))
     }
 
+    /// The line where the face through the crossing on edge `edge` of cell `(i, j)` meets the
+    /// level, from the plane fitted to the samples of up to [`FIT_CELLS`] cells that the
+    /// contour passes beyond that edge, at least two cells from `(i, j)` and each flat within
+    /// [`FIT_TWIST`]. Near a corner the samples of the cells next to it measure the distance to
+    /// the other face or to the corner point; further along they see only this face, so the
+    /// line is exact for a signed distance to flat faces. `None` where the walk meets a saddle
+    /// or finds no such cells, or where the cells found do not lie on one plane.
+    fn face_plane(&self, i: i32, j: i32, edge: u8) -> Option<(DVec2, f64)> {
+        const CORNERS: [(i32, i32); 4] = [(0, 0), (1, 0), (1, 1), (0, 1)];
+        let (mut ci, mut cj, mut edge) = (i, j, edge);
+        let mut cells = [(0, 0, [0.0; 4]); FIT_CELLS];
+        let mut found = 0;
+        for _ in 0..FIT_STEPS {
+            match edge {
+                0 => cj -= 1,
+                1 => ci += 1,
+                2 => cj += 1,
+                _ => ci -= 1,
+            }
+            let entry = (edge + 2) % 4;
+            let v = self.field.cell_corners(ci, cj);
+            let case = self.case(&v);
+            let crossed = |k: u8| (case >> k & 1) != (case >> ((k + 1) % 4) & 1);
+            let Some(next) = (0..4u8).find(|&k| k != entry && crossed(k)) else {
+                break;
+            };
+            if is_saddle(case) {
+                break;
+            }
+            if (ci - i).abs().max((cj - j).abs()) >= 2 {
+                let g = DVec2::new(v[1] - v[0] + v[2] - v[3], v[3] - v[0] + v[2] - v[1]) / 2.0;
+                if (v[0] - v[1] + v[2] - v[3]).abs() <= FIT_TWIST * g.length() {
+                    cells[found] = (ci - i, cj - j, v);
+                    found += 1;
+                    if found == FIT_CELLS {
+                        break;
+                    }
+                }
+            }
+            edge = next;
+        }
+        // Least squares plane value = g·x + e over the cells' samples, x relative to (i, j).
+        let samples = || {
+            cells[..found].iter().flat_map(|&(di, dj, v)| {
+                CORNERS.iter().zip(v).map(move |(&(x, y), value)| {
+                    (DVec2::new(f64::from(di + x), f64::from(dj + y)), value)
+                })
+            })
+        };
+        if found == 0 {
+            return None;
+        }
+        let count = (4 * found) as f64;
+        let mean = samples().fold(DVec2::ZERO, |s, (x, _)| s + x) / count;
+        let mean_value = samples().map(|(_, value)| value).sum::<f64>() / count;
+        let (mut sxx, mut sxy, mut syy, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (x, value) in samples() {
+            let (d, dv) = (x - mean, value - mean_value);
+            (sxx, sxy, syy) = (sxx + d.x * d.x, sxy + d.x * d.y, syy + d.y * d.y);
+            (sx, sy) = (sx + d.x * dv, sy + d.y * dv);
+        }
+        let det = sxx * syy - sxy * sxy;
+        let g = DVec2::new(syy * sx - sxy * sy, sxx * sy - sxy * sx) / det;
+        let len = g.length();
+        let flat = samples()
+            .all(|(x, value)| (value - mean_value - g.dot(x - mean)).abs() <= FIT_TWIST * len);
+        let n = g / len;
+        let origin = DVec2::new(f64::from(i), f64::from(j));
+        // The level line: n·x = c in lattice coordinates.
+        let c = n.dot(origin + mean) + (self.level - mean_value) / len;
+        (flat && n.is_finite() && c.is_finite()).then_some((n, c))
+    }
+
     /// The feature corner between entry crossing `a` and exit crossing `b` of cell `(i, j)`,
-    /// if their normals turn by more than the feature angle (`cos`): the intersection of the
-    /// two [`face_line`](Self::face_line)s, placed by [`place_corner`](Self::place_corner).
+    /// if their [`face_line`](Self::face_line) normals turn by more than the feature angle
+    /// (`cos`): the intersection of the two faces' [`face_plane`](Self::face_plane) lines (or
+    /// the `face_line`s where no plane is found), placed by
+    /// [`place_corner`](Self::place_corner).
     /// `None` where the normals are not finite, nearly parallel or antiparallel, where the
     /// intersection lies behind either crossing along the direction of travel, or where the
     /// corner would be collinear with the crossings: then the two segments stay in the
@@ -429,8 +517,13 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
     ) -> Option<DVec2> {
         let (na, ca) = self.face_line(i, j, v, a, ea)?;
         let (nb, cb) = self.face_line(i, j, v, b, eb)?;
+        if na.dot(nb) >= cos {
+            return None;
+        }
+        let (na, ca) = self.face_plane(i, j, ea).unwrap_or((na, ca));
+        let (nb, cb) = self.face_plane(i, j, eb).unwrap_or((nb, cb));
         let det = na.perp_dot(nb);
-        if na.dot(nb) >= cos || det.abs() < 1e-6 {
+        if det.abs() < 1e-6 {
             return None;
         }
         let c = DVec2::new(ca * nb.y - cb * na.y, na.x * cb - nb.x * ca) / det;

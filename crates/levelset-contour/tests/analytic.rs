@@ -372,9 +372,17 @@ impl ScalarField for Flicker {
 
 #[test]
 fn inconsistent_fields_are_reported() {
-    let r = trace(&Flicker(std::cell::Cell::new(0)), &TraceOptions::default());
+    let plain = TraceOptions::default().without_corners();
+    let r = trace(&Flicker(std::cell::Cell::new(0)), &plain);
     assert!(
         matches!(r, Err(ContourError::InconsistentField { .. })),
+        "{r:?}"
+    );
+    // Corners read more samples, so whether the flicker shows depends on the count of reads;
+    // either way the walk ends.
+    let r = trace(&Flicker(std::cell::Cell::new(0)), &TraceOptions::default());
+    assert!(
+        r.is_ok() || matches!(r, Err(ContourError::InconsistentField { .. })),
         "{r:?}"
     );
 }
@@ -467,7 +475,7 @@ fn feature_corners_come_closer_to_the_exact_corners() {
         "marching squares cuts corners: {plain_mean}"
     );
     assert!(
-        mean < 0.5 * plain_mean && worst < plain_worst,
+        mean < 0.05 && worst < plain_worst,
         "corners {mean}, {worst}"
     );
     assert!(
