@@ -32,6 +32,9 @@ pub enum ContourError {
     /// `feature_angle_deg` is not in the open interval (0, 180) degrees.
     #[error("feature angle must be in (0, 180) degrees, got {0}")]
     InvalidFeatureAngle(f64),
+    /// `distance_unit` is not finite and positive.
+    #[error("distance unit must be finite and > 0, got {0}")]
+    InvalidDistanceUnit(f64),
     /// A walk reached an edge crossing that another walk had already used. It cannot happen
     /// when [`ScalarField::value`](crate::ScalarField::value) is a pure function; it guards
     /// against fields whose values change between reads.

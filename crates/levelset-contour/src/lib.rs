@@ -70,7 +70,7 @@ pub use simplify::simplify_rings;
 pub use tiled::{Tile, TiledField, TILE};
 pub use trace::{
     trace, Contours, TraceOptions, CORNER_MARGIN, DEFAULT_FEATURE_ANGLE_DEG, DEFAULT_MIN_AREA,
-    EDGE_MARGIN, MERGE_DISTANCE,
+    EDGE_MARGIN, FRAGMENT_AREA, HIDDEN_SLOPE, MERGE_DISTANCE,
 };
 
 /// The README's example, compiled as a doctest so that it stays true.

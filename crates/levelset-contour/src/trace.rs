@@ -47,6 +47,16 @@ const FIT_STEPS: usize = 8;
 /// and bends only where its samples see another face, an edge or a corner.
 const FIT_TWIST: f64 = 0.02;
 
+/// [`TraceOptions::distance_unit`]: outer rings below this area (lattice cells²) may be
+/// fragments of a tip thinner than a cell. A ring of this size holds at most a few samples,
+/// all less than about half a cell deep.
+pub const FRAGMENT_AREA: f64 = 1.0;
+
+/// [`TraceOptions::distance_unit`]: the least change per cell, away from each other, of two
+/// outside samples' distances on one edge for a band of material to cross it between them (a
+/// distance changes by 1 per cell along its gradient; 0 along a face).
+pub const HIDDEN_SLOPE: f64 = 0.5;
+
 /// What to trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TraceOptions {
@@ -63,6 +73,27 @@ pub struct TraceOptions {
     /// al. 2001). `None` joins the crossings by one straight segment (classic marching
     /// squares). Saddle cells never get a corner.
     pub feature_angle_deg: Option<f64>,
+    /// The field is a signed distance with this many value units per lattice cell (the voxel
+    /// size, for a level set's section in world units); `None` for any other field. Two rules
+    /// use it:
+    ///
+    /// * Saddles: a saddle cell joins its two inside corners where the field stays shallow
+    ///   beyond them along their diagonal (a band of material thinner than the sampling runs
+    ///   through the cell, as at a thin tip), and separates them where it stays shallow beyond
+    ///   the outside corners (a thin gap); the bilinear centre value (asymptotic decider)
+    ///   settles a tie, and decides alone without a unit. On a distance the decider alone cuts
+    ///   every thin tip whose inside samples are shallower than its outside ones into islands.
+    /// * Fragments (the speck rule): an outer ring whose crossings enclose less than
+    ///   [`FRAGMENT_AREA`] is dropped (and counted in [`Contours::dropped_specks`]) when a
+    ///   band of material crosses, unseen by the samples, from one of its cells into a cell
+    ///   with a sign change that it does not pass through: an edge between two outside
+    ///   samples, one at the outside end of a crossing's edge, whose distances both fall
+    ///   towards each other at nearly the full slope of a distance (at least [`HIDDEN_SLOPE`]
+    ///   per cell), so that their nearest surface points lie on that edge facing each other,
+    ///   and leave part of it uncovered. The ring is then a piece of another ring, cut off by
+    ///   a tip thinner than a cell passing between samples, not an island of the exact
+    ///   section; the tip's material between the pieces is lost either way.
+    pub distance_unit: Option<f64>,
 }
 
 impl Default for TraceOptions {
@@ -71,6 +102,7 @@ impl Default for TraceOptions {
             level: 0.0,
             min_area: DEFAULT_MIN_AREA,
             feature_angle_deg: Some(DEFAULT_FEATURE_ANGLE_DEG),
+            distance_unit: Some(1.0),
         }
     }
 }
@@ -148,6 +180,11 @@ pub fn trace(
         Some(a) => return Err(ContourError::InvalidFeatureAngle(a)),
         None => None,
     };
+    let distance_unit = match opts.distance_unit {
+        Some(u) if u > 0.0 && u.is_finite() => Some(u),
+        Some(u) => return Err(ContourError::InvalidDistanceUnit(u)),
+        None => None,
+    };
     if let Some((lo, hi)) = field.band() {
         if lo.is_nan() || hi.is_nan() || lo >= hi {
             return Err(ContourError::InvalidBand { lo, hi });
@@ -162,6 +199,7 @@ pub fn trace(
         level,
         min_area: opts.min_area,
         feature_cos,
+        distance_unit,
         horizontal: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
         vertical: FxHashSet::with_capacity_and_hasher(per_set, Default::default()),
         queue: VecDeque::new(),
@@ -216,6 +254,8 @@ struct Tracer<'a, F: ?Sized> {
     min_area: f64,
     /// Cosine of the feature angle; `None`: no corners.
     feature_cos: Option<f64>,
+    /// [`TraceOptions::distance_unit`].
+    distance_unit: Option<f64>,
     /// Visited crossings on horizontal / vertical edges (per crossing, not per cell: a ring
     /// may pass a saddle cell twice).
     horizontal: FxHashSet<u64>,
@@ -251,6 +291,32 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
             &mut self.horizontal
         };
         set.insert(pack(i, j))
+    }
+
+    /// Whether saddle cell `(i, j)` (corners `v`) joins its inside corners; see
+    /// [`TraceOptions::distance_unit`]. A function of the cell alone, so the same from
+    /// either side.
+    fn joined(&self, i: i32, j: i32, v: &[f64; 4]) -> bool {
+        if self.distance_unit.is_some() {
+            // How much the field changes one cell diagonally beyond corner k, away from the
+            // cell: little along a band (of material or of outside) through the cell.
+            let change = |k: usize| {
+                let (x, y) = [(0, 0), (1, 0), (1, 1), (0, 1)][k];
+                (self.field.value(i + 3 * x - 1, j + 3 * y - 1) - v[k]).abs()
+            };
+            let (inside, outside) = if v[0] < self.level {
+                (change(0) + change(2), change(1) + change(3))
+            } else {
+                (change(1) + change(3), change(0) + change(2))
+            };
+            if inside < outside {
+                return true;
+            }
+            if outside < inside {
+                return false;
+            }
+        }
+        self.centre_inside(v)
     }
 
     /// Bilinear centre value relative to the level (asymptotic decider) is inside.
@@ -330,7 +396,7 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
                 if !self.is_visited(edge_key(i, j, other)) {
                     self.queue.push_back(Entry { i, j, edge: other });
                 }
-                let table = if self.centre_inside(&v) {
+                let table = if self.joined(i, j, &v) {
                     &EXIT_JOINED
                 } else {
                     &EXIT_SEPARATED
@@ -520,8 +586,14 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         if na.dot(nb) >= cos {
             return None;
         }
-        let (na, ca) = self.face_plane(i, j, ea).unwrap_or((na, ca));
-        let (nb, cb) = self.face_plane(i, j, eb).unwrap_or((nb, cb));
+        // Without a flat stretch on either side (a curve of a few cells' radius) the turn is
+        // not a corner of faces.
+        let (pa, pb) = (self.face_plane(i, j, ea), self.face_plane(i, j, eb));
+        if pa.is_none() && pb.is_none() {
+            return None;
+        }
+        let (na, ca) = pa.unwrap_or((na, ca));
+        let (nb, cb) = pb.unwrap_or((nb, cb));
         let det = na.perp_dot(nb);
         if det.abs() < 1e-6 {
             return None;
@@ -597,6 +669,87 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         base + step * depth
     }
 
+    /// The field at lattice point `(i, j)` relative to the level, in cells.
+    fn distance(&self, i: i32, j: i32, unit: f64) -> f64 {
+        (self.field.value(i, j) - self.level) / unit
+    }
+
+    /// Whether a band of material thinner than a cell crosses the lattice edge from outside
+    /// point `a` (distance `d`, cells) one `step` on, between two outside samples: at both
+    /// samples the distance falls towards the other at nearly the full slope of a distance,
+    /// and more steeply than it changes across the edge, so that their nearest surface points
+    /// lie on the edge facing each other; and the two distances leave part of the edge
+    /// uncovered, where the material lies.
+    fn hidden_band(&self, (i, j): (i32, i32), d: f64, (di, dj): (i32, i32), unit: f64) -> bool {
+        let (bi, bj) = (i + di, j + dj);
+        let far = self.distance(bi, bj, unit);
+        // The fall towards the other end, and the change across the edge, at (x, y) with
+        // value `v`, `sign` pointing from it to the other end.
+        let facing = |x: i32, y: i32, v: f64, sign: i32| {
+            let fall = self.distance(x - sign * di, y - sign * dj, unit) - v;
+            let across =
+                (self.distance(x + dj, y + di, unit) - self.distance(x - dj, y - di, unit)) / 2.0;
+            fall > HIDDEN_SLOPE && across.abs() < fall
+        };
+        far >= 0.0 && d + far < 1.0 && facing(i, j, d, 1) && facing(bi, bj, far, -1)
+    }
+
+    /// Whether `points` (a ring, with any feature corners) is a fragment (see
+    /// [`TraceOptions::distance_unit`]), `unit` value units per cell. Feature corners change
+    /// nothing here: only the crossings count.
+    fn is_fragment(&self, points: &[DVec2], unit: f64) -> bool {
+        // The crossings have a coordinate on the lattice; corner points lie inside cells.
+        let crossings: Vec<DVec2> = points
+            .iter()
+            .filter(|p| p.x == p.x.floor() || p.y == p.y.floor())
+            .copied()
+            .collect();
+        let n = crossings.len();
+        let area = (0..n)
+            .map(|k| crossings[k].perp_dot(crossings[(k + 1) % n]))
+            .sum::<f64>()
+            / 2.0;
+        // Small outer rings (clockwise) only.
+        if !(area < 0.0 && -area < FRAGMENT_AREA) {
+            return false;
+        }
+        // The cells the ring passes through: one between each two consecutive crossings.
+        let cells: Vec<(i32, i32)> = (0..n)
+            .map(|k| {
+                let m = (crossings[k] + crossings[(k + 1) % n]) / 2.0;
+                (m.x.floor() as i32, m.y.floor() as i32)
+            })
+            .collect();
+        let crossed = |(i, j): (i32, i32)| {
+            let v = self.field.cell_corners(i, j);
+            let case = self.case(&v);
+            case != 0 && case != 15
+        };
+        crossings.iter().any(|p| {
+            let ends = if p.y == p.y.floor() {
+                [(p.x.floor(), p.y), (p.x.floor() + 1.0, p.y)]
+            } else {
+                [(p.x, p.y.floor()), (p.x, p.y.floor() + 1.0)]
+            };
+            // A band crossing an edge from the crossing's outside end, out of a cell of the
+            // ring into a cell of another ring.
+            ends.iter().any(|&(x, y)| {
+                let (i, j) = (x as i32, y as i32);
+                let d = self.distance(i, j, unit);
+                d >= 0.0
+                    && [(1, 0), (0, 1), (-1, 0), (0, -1)].iter().any(|&(di, dj)| {
+                        // The cells on either side of the edge.
+                        let (ci, cj) = (i.min(i + di), j.min(j + dj));
+                        let sides = [(ci, cj), (ci - dj.abs(), cj - di.abs())];
+                        let mine = sides.map(|c| cells.contains(&c));
+                        mine[0] != mine[1]
+                            && crossed(if mine[0] { sides[1] } else { sides[0] })
+                            && self.hidden_band((i, j), d, (di, dj), unit)
+                    })
+            })
+        })
+    }
+
     fn finish(&mut self, mut points: Vec<DVec2>) {
         while points.len() > 1
             && points[0].distance_squared(points[points.len() - 1])
@@ -604,8 +757,11 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
         {
             points.pop();
         }
+        let fragment = self
+            .distance_unit
+            .is_some_and(|unit| self.is_fragment(&points, unit));
         let ring = Ring::new(points);
-        if ring.len() < 3 || ring.signed_area().abs() < self.min_area {
+        if fragment || ring.len() < 3 || ring.signed_area().abs() < self.min_area {
             self.out.dropped_specks += 1;
         } else {
             self.out.rings.push(ring);

@@ -157,8 +157,12 @@ fn single_saddle_uses_the_centre_value() {
 
 #[test]
 fn checkerboards() {
-    // Crossings on the lattice edges, checked without corners.
-    let plain = TraceOptions::default().without_corners();
+    // Crossings on the lattice edges, checked without corners; saddles by the bilinear
+    // centre alone (these fields are not distances).
+    let plain = TraceOptions {
+        distance_unit: None,
+        ..TraceOptions::default().without_corners()
+    };
     let board = |inside: f32| {
         DenseField::from_fn(
             [0, 0],
@@ -187,8 +191,12 @@ fn checkerboards() {
 
 #[test]
 fn ring_through_one_saddle_twice_is_not_cut_short() {
-    // Crossings on the lattice edges, checked without corners.
-    let plain = TraceOptions::default().without_corners();
+    // Crossings on the lattice edges, checked without corners; saddles by the bilinear
+    // centre alone (these fields are not distances).
+    let plain = TraceOptions {
+        distance_unit: None,
+        ..TraceOptions::default().without_corners()
+    };
     // A "C" of inside samples whose tips (1,1) and (2,2) meet diagonally in saddle cell (1,1).
     let c_shape = |inside: f32| {
         let ins = [(1, 1), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2), (2, 2)];
@@ -482,4 +490,40 @@ fn feature_corners_come_closer_to_the_exact_corners() {
         face <= plain_face + 1e-9 && face < 0.01,
         "face error {face} cells"
     );
+}
+
+/// Thin wedges (10°-30° tips) at many turns and offsets: the sampling cuts each tip into
+/// pieces; with the distance rules every wedge is one ring, as its exact section.
+#[test]
+fn thin_tips_give_one_ring() {
+    let (mut with, mut without, mut cases) = (0, 0, 0);
+    for k in 0..40 {
+        let deg = [10.0f64, 15.0, 20.0, 30.0][k % 4];
+        let turn = 0.37 * k as f64;
+        let c = DVec2::new(30.0 + 0.13 * (k % 7) as f64, 30.0 + 0.29 * (k % 5) as f64);
+        let dir = DVec2::from_angle(turn);
+        let half = (deg / 2.0).to_radians().tan() * 20.0;
+        // The tip at c + 20·dir, the base across c − 4·dir.
+        let tip = c + 20.0 * dir;
+        let base = c - 4.0 * dir;
+        let n = dir.perp() * (half * 24.0 / 20.0);
+        let poly = [tip, base + n, base - n];
+        let f = DenseField::from_fn([0, 0], 61, 61, |i, j| {
+            convex_sdf(&poly, DVec2::new(f64::from(i), f64::from(j))).clamp(-3.0, 3.0) as f32
+        })
+        .with_band(-3.0, 3.0);
+        let count = |distance_unit| {
+            let opts = TraceOptions {
+                distance_unit,
+                ..TraceOptions::default()
+            };
+            trace(&f, &opts).unwrap().rings.len()
+        };
+        with += count(Some(1.0)) - 1;
+        without += count(None) - 1;
+        cases += 1;
+    }
+    eprintln!("thin tips: {with} rings too many with the distance rules, {without} without, {cases} wedges");
+    assert!(without > 0);
+    assert_eq!(with, 0);
 }

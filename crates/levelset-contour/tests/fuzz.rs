@@ -101,6 +101,7 @@ fn the_tracer_on_arbitrary_fields_returns_rings_or_errors() {
                 1 => Some(30.0),
                 _ => Some(1.0 + 178.0 * rng.below(1000) as f64 / 1000.0),
             },
+            distance_unit: (seed % 2 == 0).then_some(1.0),
         };
         let run = std::panic::catch_unwind(|| trace(&field, &opts));
         let out = run.unwrap_or_else(|_| panic!("case {seed} panicked: {field:?} level {level}"));

@@ -45,10 +45,12 @@ fn case() -> impl Strategy<Value = Case> {
         })
 }
 
+/// Every ring kept: no area limit, and no distance rules (these fields are not distances).
 fn keep_all(level: f64) -> TraceOptions {
     TraceOptions {
         level,
         min_area: 0.0,
+        distance_unit: None,
         ..TraceOptions::default()
     }
 }
@@ -85,6 +87,16 @@ proptest! {
         check_winding_parity(&plain.rings).map_err(TestCaseError::fail)?;
         // Same field, same rings in the same order.
         prop_assert_eq!(&trace(&c.field, &keep_all(c.level)).unwrap(), &out);
+        // The distance rules resolve saddles and drop rings, on any field, keeping them valid.
+        let distance = TraceOptions { distance_unit: Some(1.0), ..keep_all(c.level) };
+        for opts in [distance, distance.without_corners()] {
+            let rings = trace(&c.field, &opts).unwrap().rings;
+            for r in &rings {
+                check_ring_basic(r).map_err(TestCaseError::fail)?;
+            }
+            check_simple_disjoint(&rings).map_err(TestCaseError::fail)?;
+            check_winding_parity(&rings).map_err(TestCaseError::fail)?;
+        }
     }
 
     #[test]
@@ -252,7 +264,8 @@ proptest! {
 
     #[test]
     fn corners_keep_rings_valid_on_sharp_shapes(f in sharp_shapes(), level in -1.5f64..1.5) {
-        let opts = TraceOptions { level, min_area: 0.0, ..TraceOptions::default() };
+        // Corners only add points (compared without the fragment rule, which reads the rings).
+        let opts = TraceOptions { level, min_area: 0.0, distance_unit: None, ..TraceOptions::default() };
         let out = trace(&f, &opts).unwrap();
         let plain = trace(&f, &opts.without_corners()).unwrap();
         for r in &out.rings {
@@ -266,5 +279,14 @@ proptest! {
         }
         let tiled = TiledField::from_dense(&f);
         prop_assert_eq!(canonical(&trace(&tiled, &opts).unwrap().rings), canonical(&out.rings));
+        // With the distance rules (the default): valid, and the same on either route.
+        let opts = TraceOptions { level, min_area: 0.0, ..TraceOptions::default() };
+        let rings = trace(&f, &opts).unwrap().rings;
+        for r in &rings {
+            check_ring_basic(r).map_err(TestCaseError::fail)?;
+        }
+        check_simple_disjoint(&rings).map_err(TestCaseError::fail)?;
+        check_winding_parity(&rings).map_err(TestCaseError::fail)?;
+        prop_assert_eq!(canonical(&trace(&tiled, &opts).unwrap().rings), canonical(&rings));
     }
 }
