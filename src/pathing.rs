@@ -8,6 +8,7 @@
 //! optional resampling and simplification → zig-zag order.
 
 use glam::DVec3;
+use levelset_contour::TraceOptions;
 use rayon::prelude::*;
 
 use crate::{Axis, CrossSection, Error, LayerPlan, LevelSetGrid, Result, SliceSettings};
@@ -519,7 +520,12 @@ impl LevelSetGrid {
         position: f64,
         sweep: DVec3,
     ) -> Result<PathLayer> {
-        let rings = CrossSection::new(self, s.axis, position)?.contours(0.0)?;
+        // The crossings alone: every point on the grid's zero surface, where its gradient is
+        // the normal (a feature corner lies off it, where the gradient blends two faces).
+        let opts = TraceOptions::at_level(0.0).without_corners();
+        let rings = CrossSection::new(self, s.axis, position)?
+            .trace_with(&opts)?
+            .0;
         let points: Vec<DVec3> = rings
             .iter()
             .flat_map(|r| r.points.iter().map(|&uv| s.axis.to_world(position, uv)))

@@ -201,6 +201,11 @@ impl CrossSection {
     /// Traces the contours at iso `level` (world units; 0 is the surface, −w the offset w
     /// inside it), in the (u, v) frame in world units. Exact zeros count as outside. A level
     /// outside the narrow band (|level| ≥ background) is an error, not an empty result.
+    /// Corners where the normals turn by more than
+    /// [`DEFAULT_FEATURE_ANGLE_DEG`](levelset_contour::DEFAULT_FEATURE_ANGLE_DEG) are kept
+    /// ([`trace_with`](Self::trace_with) turns them off). Rings smaller than a voxel that are
+    /// pieces of a tip thinner than the sampling are dropped (the speck rule of
+    /// [`TraceOptions::distance_unit`]).
     ///
     /// # Errors
     ///
@@ -209,20 +214,35 @@ impl CrossSection {
         Ok(self.trace(level)?.0)
     }
 
-    /// Like [`contours`](Self::contours), also returning how many zero-area specks (rings
-    /// below the tracer's area tolerance) were dropped.
+    /// Like [`contours`](Self::contours), also returning how many specks were dropped: rings
+    /// below the tracer's area tolerance, and fragments of tips thinner than a voxel.
     ///
     /// # Errors
     ///
     /// As [`contours`](Self::contours).
     pub fn trace(&self, level: f64) -> Result<(Vec<Contour>, usize)> {
-        let opts = TraceOptions::at_level(level);
+        self.trace_with(&TraceOptions::at_level(level))
+    }
+
+    /// Like [`trace`](Self::trace) with every tracer option: `opts.level` in world units,
+    /// `opts.min_area` in voxels², `opts.feature_angle_deg` for the corners (`None`: plain
+    /// marching squares). The section is a signed distance in world units, so any
+    /// `opts.distance_unit` becomes the voxel size (`None` turns the distance rules off).
+    ///
+    /// # Errors
+    ///
+    /// As [`contours`](Self::contours), and [`Error::Contour`] for an invalid option.
+    pub fn trace_with(&self, opts: &TraceOptions) -> Result<(Vec<Contour>, usize)> {
+        let opts = &TraceOptions {
+            distance_unit: opts.distance_unit.map(|_| self.voxel_size),
+            ..*opts
+        };
         let traced = match &self.field {
             Field::Tiled(f) => f
                 .iter()
-                .map(|f| trace_field(f, &opts))
+                .map(|f| trace_field(f, opts))
                 .collect::<Result<Vec<_>>>()?,
-            Field::Dense(f) => vec![trace_field(f, &opts)?],
+            Field::Dense(f) => vec![trace_field(f, opts)?],
         };
         let h = self.voxel_size;
         Ok((

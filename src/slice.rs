@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+use levelset_contour::TraceOptions;
 use rayon::prelude::*;
 
 use crate::ffi::bridge;
@@ -98,6 +99,12 @@ pub struct SliceSettings {
     /// The part's extent along the axis, when known exactly (for example from the mesh);
     /// otherwise it is estimated from the grid ([`LevelSetGrid::surface_extent`]).
     pub extent: Option<(f64, f64)>,
+    /// Feature corners (degrees): where the section's normals at a cell's two crossings turn
+    /// by more than this, the contour keeps the corner where the two faces' lines meet, rather
+    /// than cutting it (see [`levelset_contour::TraceOptions::feature_angle_deg`]). `None`:
+    /// plain marching squares, every point on a cell edge. Default
+    /// [`DEFAULT_FEATURE_ANGLE_DEG`](levelset_contour::DEFAULT_FEATURE_ANGLE_DEG).
+    pub feature_angle_deg: Option<f64>,
 }
 
 impl SliceSettings {
@@ -110,6 +117,7 @@ impl SliceSettings {
             to: None,
             level: 0.0,
             extent: None,
+            feature_angle_deg: Some(levelset_contour::DEFAULT_FEATURE_ANGLE_DEG),
         }
     }
 }
@@ -230,7 +238,11 @@ impl LevelSetGrid {
         progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     ) -> Result<Vec<Layer>> {
         let positions = self.layer_positions(s)?;
-        self.slice_at(s.axis, &positions, s.level, progress)
+        let opts = TraceOptions {
+            feature_angle_deg: s.feature_angle_deg,
+            ..TraceOptions::at_level(s.level)
+        };
+        self.slice_traced(s.axis, &positions, &opts, progress)
     }
 
     /// Slices at the given world positions along `axis` (see [`LevelSetGrid::slice`]).
@@ -245,12 +257,23 @@ impl LevelSetGrid {
         level: f64,
         progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     ) -> Result<Vec<Layer>> {
+        self.slice_traced(axis, positions, &TraceOptions::at_level(level), progress)
+    }
+
+    /// Slices at `positions` along `axis`, each traced with `opts`.
+    fn slice_traced(
+        &self,
+        axis: Axis,
+        positions: &[f64],
+        opts: &TraceOptions,
+        progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    ) -> Result<Vec<Layer>> {
         let progress = LayerProgress::new(progress, positions.len());
         positions
             .par_iter()
             .map(|&position| {
                 let (contours, dropped_specks) =
-                    CrossSection::new(self, axis, position)?.trace(level)?;
+                    CrossSection::new(self, axis, position)?.trace_with(opts)?;
                 progress.layer_done();
                 Ok(Layer {
                     position,

@@ -4,7 +4,7 @@
 //! lsg demo [--out DIR]
 //! lsg convert MODEL OUT.vdb [--voxel H] [--half-width W] [--scale S]
 //! lsg info MODEL|FILE.vdb
-//! lsg slice MODEL [--axis z] [--step MM | --every N] [--from MM] [--to MM] [--level D]
+//! lsg slice MODEL [--axis z] [--step MM | --every N] [--from MM] [--to MM] [--level D] [--feature-angle DEG | --no-corners]
 //!                 [--format json|svg] [-o OUT]
 //! lsg path MODEL [--axis y] [--every N] [--tool-axis X,Y,Z] [--max-angle DEG]
 //!                [--simplify TOL] [--format json|csv|svg] [-o OUT]
@@ -146,6 +146,12 @@ struct SliceArgs {
     /// Iso level traced (world units; negative is inside the surface).
     #[arg(long, value_name = "D", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     level: f64,
+    /// Keep corners where the contour's normals turn by more than DEG degrees.
+    #[arg(long, value_name = "DEG", default_value_t = levelset_grid::levelset_contour::DEFAULT_FEATURE_ANGLE_DEG, value_parser = finite)]
+    feature_angle: f64,
+    /// Plain marching squares: cut corners, every point on a cell edge.
+    #[arg(long)]
+    no_corners: bool,
     /// Output format (default: from the -o extension, else json).
     #[arg(long, value_enum)]
     format: Option<SliceFormat>,
@@ -585,6 +591,7 @@ fn cmd_slice(a: &SliceArgs) -> CliResult<()> {
     settings.from = a.from;
     settings.to = a.to;
     settings.level = a.level;
+    settings.feature_angle_deg = (!a.no_corners).then_some(a.feature_angle);
     settings.extent = m.mesh.as_ref().map(|mesh| mesh_extent(mesh, a.axis));
     let layers = slice_layers(&m.grid, &settings)?;
     let h = m.grid.voxel_size();
