@@ -1,6 +1,6 @@
 //! Slicing benchmarks: the sparse section against the paper's clip + dense copy route and
 //! against the `contour` crate on the same dense plane; scaling with voxel size; threads; and
-//! whole-part slicing against the grid's build time.
+//! whole-part slicing against the grid's build time; feature corners on and off side by side.
 //!
 //! Models come from $LSG_MODELS (default ../shared/models); missing models are skipped.
 
@@ -8,7 +8,10 @@ mod common;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use glam::DVec3;
-use levelset_grid::{Axis, BuildSettings, CrossSection, LevelSetGrid, TriangleMesh};
+use levelset_grid::levelset_contour::TraceOptions;
+use levelset_grid::{
+    Axis, BuildSettings, CrossSection, LayerPlan, LevelSetGrid, SliceSettings, TriangleMesh,
+};
 
 fn mesh(file: &str, scale: f32) -> Option<TriangleMesh> {
     let m = TriangleMesh::from_path(common::models_dir().join(file)).ok()?;
@@ -52,6 +55,13 @@ fn sparse(g: &LevelSetGrid, axis: Axis, k: i32) -> usize {
     s.contours(0.0).unwrap().len()
 }
 
+/// As [`sparse`], the crossings joined by straight segments (no feature corners).
+fn sparse_plain(g: &LevelSetGrid, axis: Axis, k: i32) -> usize {
+    let s = CrossSection::new(g, axis, f64::from(k) * g.voxel_size()).unwrap();
+    let opts = TraceOptions::at_level(0.0).without_corners();
+    s.trace_with(&opts).unwrap().0.len()
+}
+
 fn clip_dense(g: &LevelSetGrid, axis: Axis, k: i32) -> usize {
     CrossSection::dense_via_clip(g, axis, k)
         .unwrap()
@@ -80,6 +90,9 @@ fn per_layer(c: &mut Criterion) {
             .sample_size(10)
             .measurement_time(std::time::Duration::from_secs(3));
         group.bench_function("sparse", |b| b.iter(|| sparse(&g, axis, k)));
+        group.bench_function("sparse_no_corners", |b| {
+            b.iter(|| sparse_plain(&g, axis, k))
+        });
         group.bench_function("clip_dense", |b| b.iter(|| clip_dense(&g, axis, k)));
         group.bench_function("clip_dense_contour_crate", |b| {
             b.iter(|| clip_dense_contour_crate(&g, axis, k))
@@ -127,6 +140,15 @@ fn whole_part(c: &mut Criterion) {
                     .active_voxel_count()
             })
         });
+        for (id, corners) in [("corners", true), ("no_corners", false)] {
+            let mut s = SliceSettings::new(Axis::Z, LayerPlan::Positions(positions.clone()));
+            if !corners {
+                s.feature_angle_deg = None;
+            }
+            group.bench_function(format!("slice_every_voxel_layer_{id}"), |bch| {
+                bch.iter(|| g.slice(&s, None).unwrap().len())
+            });
+        }
         for threads in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
