@@ -150,7 +150,7 @@ struct SliceArgs {
     #[arg(long, value_name = "DEG", default_value_t = levelset_grid::levelset_contour::DEFAULT_FEATURE_ANGLE_DEG, value_parser = finite)]
     feature_angle: f64,
     /// Plain marching squares: cut corners, every point on a cell edge.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "feature_angle")]
     no_corners: bool,
     /// Output format (default: from the -o extension, else json).
     #[arg(long, value_enum)]
