@@ -382,6 +382,74 @@ impl TriangleMesh {
         Self::checked(vertices, self.triangles.clone(), None)
     }
 
+    /// Returns the mesh moved by `offset` (world units).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `offset` is finite; [`Error::InvalidMesh`] when a
+    /// moved vertex overflows f32.
+    pub fn translated(&self, offset: Vec3) -> Result<Self> {
+        self.transformed(glam::Affine3A::from_translation(offset))
+    }
+
+    /// Returns the mesh rotated about the origin by `rotation` (normalized first).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `rotation` is finite and not zero.
+    pub fn rotated(&self, rotation: glam::Quat) -> Result<Self> {
+        if !(rotation.is_finite() && rotation.length_squared() > 0.0) {
+            return Err(Error::param(
+                "rotation",
+                format!("must be a finite, non-zero quaternion, got {rotation}"),
+            ));
+        }
+        self.transformed(glam::Affine3A::from_quat(rotation.normalize()))
+    }
+
+    /// Returns a Y-up mesh (as many OBJ files and game engines store them) in this crate's
+    /// Z-up frame: (x, y, z) → (x, −z, y), a rotation of +90° about x, so that the mesh's
+    /// up (+y) becomes +z and its winding, and so its outside, stay as they were.
+    ///
+    /// # Errors
+    ///
+    /// None in practice (a rotation keeps finite vertices finite); the `Result` is that of
+    /// [`TriangleMesh::transformed`].
+    pub fn y_up_to_z_up(&self) -> Result<Self> {
+        self.transformed(glam::Affine3A::from_rotation_x(std::f32::consts::FRAC_PI_2))
+    }
+
+    /// Returns the mesh under the affine map `m` (world units). A map that mirrors
+    /// (negative determinant) would turn the mesh inside out: its triangles are re-wound so
+    /// that they stay counter-clockwise seen from outside.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a map that is not finite or is singular (it would
+    /// flatten the mesh); [`Error::InvalidMesh`] when the result is degenerate or a vertex
+    /// overflows f32.
+    pub fn transformed(&self, m: glam::Affine3A) -> Result<Self> {
+        let det = m.matrix3.determinant();
+        if !(m.is_finite() && det.is_normal()) {
+            return Err(Error::param(
+                "transform",
+                format!("must be finite and invertible, got determinant {det}"),
+            ));
+        }
+        let vertices = self
+            .vertices
+            .iter()
+            .map(|&v| m.transform_point3(v))
+            .collect();
+        let mut triangles = self.triangles.clone();
+        if det < 0.0 {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        Self::checked(vertices, triangles, None)
+    }
+
     /// Welded vertex positions, world units.
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices
@@ -572,4 +640,89 @@ fn binary_stl(body: &[u8]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
         .collect();
     (vertices, tris)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{Affine3A, Quat, Vec3};
+
+    use super::TriangleMesh;
+    use crate::Error;
+
+    fn cylinder() -> TriangleMesh {
+        TriangleMesh::cylinder(Vec3::new(1.0, 2.0, 0.5), 3.0, 4.0, 48).unwrap()
+    }
+
+    fn close(a: Vec3, b: Vec3) -> bool {
+        (a - b).abs().max_element() < 1e-4
+    }
+
+    #[test]
+    fn rigid_motions_keep_volume_closure_and_outside() {
+        let m = cylinder();
+        let v = m.volume();
+        assert!(v > 0.0);
+        let moved = m.translated(Vec3::new(-1.0, 0.5, 10.0)).unwrap();
+        let (lo, hi) = moved.bbox();
+        assert!(close(lo, m.bbox().0 + Vec3::new(-1.0, 0.5, 10.0)), "{lo}");
+        assert!(close(hi, m.bbox().1 + Vec3::new(-1.0, 0.5, 10.0)), "{hi}");
+        let turned = m
+            .rotated(Quat::from_rotation_z(0.7) * Quat::from_rotation_x(0.3))
+            .unwrap();
+        for t in [&moved, &turned] {
+            assert!(t.is_closed());
+            assert!((t.volume() - v).abs() < 1e-4 * v, "{} vs {v}", t.volume());
+        }
+    }
+
+    #[test]
+    fn y_up_becomes_z_up() {
+        // A Y-up cylinder: its axis along +y.
+        let y_up = cylinder().transformed(Affine3A::from_rotation_x(-std::f32::consts::FRAC_PI_2));
+        let y_up = y_up.unwrap();
+        let (lo, hi) = y_up.bbox();
+        assert!((hi.y - lo.y - 4.0).abs() < 1e-4, "{lo} {hi}");
+        let z_up = y_up.y_up_to_z_up().unwrap();
+        let (lo, hi) = z_up.bbox();
+        assert!((hi.z - lo.z - 4.0).abs() < 1e-4, "{lo} {hi}");
+        assert!(close(lo, cylinder().bbox().0) && close(hi, cylinder().bbox().1));
+        assert!(z_up.volume() > 0.0);
+    }
+
+    #[test]
+    fn a_mirror_is_rewound_and_bad_maps_are_refused() {
+        let m = cylinder();
+        let mirrored = m
+            .transformed(Affine3A::from_scale(Vec3::new(-1.0, 1.0, 1.0)))
+            .unwrap();
+        assert!(mirrored.is_closed());
+        assert!((mirrored.volume() - m.volume()).abs() < 1e-4 * m.volume());
+        for bad in [
+            Affine3A::from_scale(Vec3::new(1.0, 0.0, 1.0)),
+            Affine3A::from_translation(Vec3::new(f32::NAN, 0.0, 0.0)),
+        ] {
+            let e = m.transformed(bad).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::InvalidParameter {
+                        name: "transform",
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
+        let e = m.rotated(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::InvalidParameter {
+                    name: "rotation",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+    }
 }
