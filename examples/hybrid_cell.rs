@@ -7,10 +7,8 @@
 
 use std::time::Instant;
 
-use levelset_grid::output::{slices_svg, write_atomically, SvgOptions};
 use levelset_grid::{
-    Axis, CellSettings, CollisionModel, CuttingTool, HybridCell, LayerPlan, LevelSetGrid,
-    MeshSettings, SliceSettings,
+    CellSettings, CollisionModel, CuttingTool, HybridCell, LevelSetGrid, MeshSettings,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -33,15 +31,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut snapshot = 0;
     let report = cell.run(&model, |round, state| {
-        // Each round's sections every 1.5 mm, as the cell left the part.
-        let mut plan = SliceSettings::new(Axis::Z, LayerPlan::LayerHeight(1.5));
-        plan.extent = Some((0.0, round.front));
-        if let Ok(layers) = state.partial().slice(&plan, None) {
-            let svg = slices_svg(Axis::Z, &layers, &SvgOptions::default());
-            let path = std::path::Path::new(&out).join(format!("round-{snapshot}.svg"));
-            let _ = write_atomically(&path, |w| w.write_all(svg.as_bytes()).map_err(|source| {
-                levelset_grid::Error::Io { path: path.clone(), source }
-            }));
+        // The part as each round left it, as a mesh any viewer opens (`lsg demo` draws the
+        // rounds' sections as SVG pictures; the library writes meshes and grids, not pictures).
+        let stl = std::path::Path::new(&out).join(format!("round-{snapshot}.stl"));
+        if let Err(e) = state
+            .partial()
+            .to_mesh(&MeshSettings::default())
+            .and_then(|m| m.write_to_path(&stl))
+        {
+            eprintln!("{}: {e}", stl.display());
         }
         snapshot += 1;
         println!(
@@ -59,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .partial()
         .to_mesh(&MeshSettings::default())?
         .write_to_path(&stl)?;
-    println!("wrote {} and round-*.svg", stl.display());
+    println!("wrote {} and round-*.stl", stl.display());
     let t = report.times;
     println!(
         "deposit {:.2} s, paths {:.2} s, checks and avoidance {:.2} s, removal {:.2} s",

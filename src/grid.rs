@@ -25,6 +25,7 @@ pub const DEFAULT_MEMORY_LIMIT: u64 = 16 << 30;
 /// assert_eq!(s.voxel_size, 0.2);
 /// ```
 #[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BuildSettings {
     /// Voxel edge length h, world units (> 0).
     pub voxel_size: f64,
@@ -34,7 +35,10 @@ pub struct BuildSettings {
     pub interior_width: f32,
     /// Refuse to build when the estimated memory exceeds this many bytes.
     pub memory_limit: u64,
+    // Run-time hooks, not settings: left out of the serde form.
+    #[cfg_attr(feature = "serde", serde(skip))]
     progress: Option<ProgressFn>,
+    #[cfg_attr(feature = "serde", serde(skip))]
     cancel: Option<Arc<AtomicBool>>,
 }
 

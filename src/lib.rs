@@ -96,8 +96,9 @@
 //!
 //! # File formats
 //!
-//! The writers in [`output`] produce these (the `lsg` command line writes the same files).
-//! Slices, in the section's (u, v) frame in world units, wound as above:
+//! The `lsg` command line (its own crate) writes these files from [`Layer`]s and
+//! [`PathLayer`]s; the library writes only `.vdb` files and meshes. Slices, in the section's
+//! (u, v) frame in world units, wound as above:
 //!
 //! ```text
 //! {"axis": "z", "voxel_size": 0.2, "level": 0.0,
@@ -121,6 +122,13 @@
 //! - `geo`: conversions of polygons to [`geo_types`](https://docs.rs/geo-types)
 //!   (`From<&Polygon> for geo_types::Polygon<f64>`, `to_multi_polygon`), in GIS
 //!   orientation (exterior counter-clockwise); `geo_types` itself is re-exported.
+//! - `serde`: `Serialize` and `Deserialize` on [`Axis`] (`"x"`, `"y"`, `"z"`), [`Ring`],
+//!   [`Polygon`], [`Layer`], [`SurfacePath`], [`PathLayer`], [`LayerPlan`],
+//!   [`SliceSettings`], [`PathSettings`], [`Tool`] (its axis and angle, checked again by
+//!   [`Tool::new`] when read) and [`BuildSettings`] (without its progress callback and
+//!   cancel token). Vectors are arrays (`[x, y, z]`). This is the types' own shape, field for
+//!   field, not the files above (which leave out a ring's repeated point and the rejected
+//!   points).
 //!
 //! # Building
 //!
@@ -132,6 +140,7 @@
 //! skips the C++ entirely: the documentation builds without OpenVDB, but nothing links.
 #![deny(missing_docs)]
 
+mod atomic;
 mod build_state;
 mod cell;
 mod collision;
@@ -142,7 +151,6 @@ mod ffi;
 mod grid;
 mod mesh;
 mod mesh_text;
-pub mod output;
 mod pathing;
 mod primitives;
 pub mod reference;
@@ -154,6 +162,7 @@ mod surface_mesh;
 mod vdb;
 mod vdb_validate;
 
+pub use atomic::write_atomically;
 pub use build_state::BuildState;
 pub use cell::{CellReport, CellRound, CellSettings, HybridCell, StageTimes};
 pub use collision::{CollisionModel, CollisionSettings, COLLISION_MARGIN};

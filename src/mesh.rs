@@ -474,7 +474,7 @@ impl TriangleMesh {
                 vertices: [a, b, c].map(|p| stl_io::Vertex::new(p.to_array())),
             }
         });
-        stl_io::write_stl(&mut w, facets).map_err(crate::output::io_err)
+        stl_io::write_stl(&mut w, facets).map_err(crate::atomic::io_err)
     }
 
     /// Writes the mesh as Wavefront OBJ text: a comment line, one `v x y z` line per vertex
@@ -501,12 +501,12 @@ impl TriangleMesh {
             }
             w.flush()
         };
-        body().map_err(crate::output::io_err)
+        body().map_err(crate::atomic::io_err)
     }
 
     /// Writes the mesh to `path` in the format its extension names (`.stl`: binary STL, as
     /// [`TriangleMesh::write_stl`]; `.obj`: as [`TriangleMesh::write_obj`]), through
-    /// [`crate::output::write_atomically`]: the file appears complete or not at all.
+    /// [`write_atomically`](crate::write_atomically): the file appears complete or not at all.
     ///
     /// # Errors
     ///
@@ -519,8 +519,8 @@ impl TriangleMesh {
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         match ext.as_deref() {
-            Some("stl") => crate::output::write_atomically(path, |w| self.write_stl(w)),
-            Some("obj") => crate::output::write_atomically(path, |w| self.write_obj(w)),
+            Some("stl") => crate::atomic::write_atomically(path, |w| self.write_stl(w)),
+            Some("obj") => crate::atomic::write_atomically(path, |w| self.write_obj(w)),
             _ => Err(Error::Format {
                 path: path.to_path_buf(),
                 reason: "unknown mesh format: expected a .stl or .obj file".into(),

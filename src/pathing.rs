@@ -40,6 +40,8 @@ const MAX_RESAMPLED_POINTS: f64 = 1e7;
 /// # Ok::<(), levelset_grid::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "ToolSpec", into = "ToolSpec"))]
 pub struct Tool {
     orientation: DVec3,
     max_angle_deg: f64,
@@ -102,9 +104,37 @@ impl Tool {
     }
 }
 
+/// [`Tool`]'s serde form: what [`Tool::new`] takes, so that a tool read back is checked
+/// (and its cosine derived) again.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ToolSpec {
+    orientation: DVec3,
+    max_angle_deg: f64,
+}
+
+#[cfg(feature = "serde")]
+impl From<Tool> for ToolSpec {
+    fn from(t: Tool) -> Self {
+        Self {
+            orientation: t.orientation,
+            max_angle_deg: t.max_angle_deg,
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<ToolSpec> for Tool {
+    type Error = Error;
+    fn try_from(t: ToolSpec) -> Result<Self> {
+        Tool::new(t.orientation, t.max_angle_deg)
+    }
+}
+
 /// A path over the part's surface from one section: world points, their unit outward normals,
 /// and the section it came from.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SurfacePath {
     /// Index of the section (layer) in the pass, in layer order.
     pub section: usize,
@@ -306,6 +336,7 @@ fn project_to_surface(grid: &LevelSetGrid, points: &[DVec3]) -> Result<Vec<DVec3
 /// One section's result: its surface paths and the contour points that failed the
 /// orientation constraint.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PathLayer {
     /// World position of the section plane along the pass's axis.
     pub position: f64,
@@ -318,6 +349,7 @@ pub struct PathLayer {
 
 /// A surface-pathing request: which sections, which tool, and post-processing.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PathSettings {
     /// The section axis (the paper: y).
     pub axis: Axis,
@@ -556,6 +588,43 @@ fn zigzag(paths: &mut [SurfacePath], sweep: DVec3, backwards: bool) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The serde shapes that users read: the axis in lowercase, a tool as what `Tool::new`
+    /// takes (and checked again when read), settings and paths round-tripping exactly.
+    #[cfg(feature = "serde")]
+    #[test]
+    fn serde_shapes() {
+        assert_eq!(serde_json::to_string(&Axis::Z).unwrap(), "\"z\"");
+        let tool = Tool::new(DVec3::new(0.0, 0.0, 2.0), 60.0).unwrap();
+        let text = serde_json::to_string(&tool).unwrap();
+        assert_eq!(
+            text,
+            r#"{"orientation":[0.0,0.0,1.0],"max_angle_deg":60.0}"#
+        );
+        assert_eq!(serde_json::from_str::<Tool>(&text).unwrap(), tool);
+        let zero = r#"{"orientation":[0.0,0.0,0.0],"max_angle_deg":60.0}"#;
+        assert!(serde_json::from_str::<Tool>(zero).is_err());
+        let mut settings = PathSettings::new(Axis::Y, LayerPlan::LayerHeight(0.3), tool);
+        settings.extent = Some((-1.5, 2.25));
+        let text = serde_json::to_string(&settings).unwrap();
+        assert_eq!(
+            serde_json::from_str::<PathSettings>(&text).unwrap(),
+            settings
+        );
+        let layer = PathLayer {
+            position: 0.1,
+            paths: vec![SurfacePath {
+                section: 0,
+                position: 0.1,
+                points: vec![DVec3::new(0.1, 0.2, -30.75)],
+                normals: vec![DVec3::Z],
+                closed: false,
+            }],
+            rejected: vec![],
+        };
+        let text = serde_json::to_string(&layer).unwrap();
+        assert_eq!(serde_json::from_str::<PathLayer>(&text).unwrap(), layer);
+    }
 
     #[test]
     fn runs_wrap_around_the_ring_start() {

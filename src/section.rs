@@ -12,6 +12,8 @@ pub type Contour = Ring;
 
 /// A section axis. Each has a right-handed (u, v) frame: z → (x, y), x → (y, z), y → (z, x).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum Axis {
     /// Sections normal to x; (u, v) = (y, z).
     X,

@@ -51,6 +51,7 @@ impl<'a> LayerProgress<'a> {
 
 /// One sliced layer: its plane and its contours.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Layer {
     /// World position of the plane along the slicing axis.
     pub position: f64,
@@ -70,6 +71,7 @@ impl Layer {
 
 /// Where to put the layers.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LayerPlan {
     /// These world positions, as given.
     Positions(Vec<f64>),
@@ -83,6 +85,7 @@ pub enum LayerPlan {
 
 /// Slicing request: axis, plan, optional range and iso level.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SliceSettings {
     /// The slicing axis (z for print layers).
     pub axis: Axis,

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
+use crate::atomic::Target;
 use crate::ffi::NativeGrid;
-use crate::output::Target;
 use crate::{Error, LevelSetGrid, Result};
 
 fn utf8(path: &Path) -> Result<&str> {
@@ -14,7 +14,7 @@ fn utf8(path: &Path) -> Result<&str> {
 impl LevelSetGrid {
     /// Writes the grid (its name, level-set class and transform) to a .vdb file readable by
     /// OpenVDB's tools (vdb_print, pyopenvdb). The file appears complete or not at all, as
-    /// with [`write_atomically`](crate::output::write_atomically): a temporary file beside
+    /// with [`write_atomically`](crate::write_atomically): a temporary file beside
     /// the target is written, checked, synced and renamed; devices and FIFOs are written
     /// directly.
     ///
@@ -42,7 +42,7 @@ impl LevelSetGrid {
             }
             other => other,
         };
-        crate::output::replace_file(path, |target| match target {
+        crate::atomic::replace_file(path, |target| match target {
             Target::Direct => self
                 .inner
                 .write_vdb(utf8(path)?, false)

@@ -141,7 +141,7 @@ fn names(dir: &std::path::Path) -> Vec<String> {
 
 /// Writes `len` bytes through `write_atomically`.
 fn write_bytes(path: &std::path::Path, len: usize) -> levelset_grid::Result<()> {
-    levelset_grid::output::write_atomically(path, |w| {
+    levelset_grid::write_atomically(path, |w| {
         std::io::Write::write_all(w, &vec![b'x'; len]).map_err(|source| Error::Io {
             path: "<output>".into(),
             source,

@@ -9,6 +9,7 @@ use crate::simplify::simplify_rings;
 /// (material on the right of travel). [`to_ccw_outer`](Self::to_ccw_outer) gives the GIS
 /// convention.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Polygon {
     /// Outer boundary (clockwise).
     pub outer: Ring,

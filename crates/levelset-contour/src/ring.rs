@@ -56,6 +56,7 @@ impl BBox {
 /// simple; in the lattice frame (u right, v up) outer boundaries run clockwise (negative
 /// [`signed_area`](Self::signed_area)) and holes counter-clockwise: material on the right.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Ring {
     /// The vertices in order.
     pub points: Vec<DVec2>,

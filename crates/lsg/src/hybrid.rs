@@ -8,12 +8,12 @@ use std::time::Instant;
 use clap::Args;
 use glam::{DVec2, DVec3};
 use levelset_grid::levelset_cam::{AvoidSettings, CheckSettings, Part};
-use levelset_grid::output::{self, SvgOptions};
 use levelset_grid::{
     Axis, BuildState, CellSettings, CollisionModel, CollisionSettings, Cutter, CuttingTool,
     HybridCell, LayerPlan, LevelSetGrid, MeshSettings, Pose, SliceSettings, StockShape,
 };
 
+use crate::output::{self, SvgOptions};
 use crate::{bar, kind, lib, load, read_mesh, BuildArgs, CliResult, Kind};
 
 /// The tool of a hybrid command.

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use levelset_grid::output::{self, SvgOptions};
+use levelset_grid::write_atomically;
 use levelset_grid::{
     Axis, BuildSettings, Layer, LayerPlan, LevelSetGrid, MeshSettings, SliceSettings, TriangleMesh,
 };
@@ -32,6 +32,7 @@ macro_rules! say {
 }
 
 mod hybrid;
+mod output;
 mod paths;
 
 /// Command-line errors: a message for one line on stderr.
@@ -334,7 +335,7 @@ fn emit(
     write: impl FnOnce(&mut dyn Write) -> levelset_grid::Result<()>,
 ) -> CliResult<()> {
     match out.filter(|p| p.as_os_str() != "-") {
-        Some(p) => output::write_atomically(p, write).map_err(lib),
+        Some(p) => write_atomically(p, write).map_err(lib),
         None => {
             let stdout = std::io::stdout();
             let mut lock = stdout.lock();
@@ -598,13 +599,9 @@ fn cmd_slice(a: &SliceArgs) -> CliResult<()> {
             output::write_slices_json(w, a.axis, h, a.level, &layers)
         }),
         SliceFormat::Svg => {
-            let svg = output::slices_svg(a.axis, &layers, &SvgOptions::default());
+            let svg = output::slices_svg(a.axis, &layers, &output::SvgOptions::default());
             emit(a.out.as_deref(), |w| {
-                w.write_all(svg.as_bytes())
-                    .map_err(|source| levelset_grid::Error::Io {
-                        path: "<output>".into(),
-                        source,
-                    })
+                w.write_all(svg.as_bytes()).map_err(output::stream_error)
             })
         }
     }
@@ -612,7 +609,7 @@ fn cmd_slice(a: &SliceArgs) -> CliResult<()> {
 
 /// Writes `text` to `path` atomically (the demo's pictures).
 fn write_text(path: &Path, text: &str) -> CliResult<()> {
-    output::write_atomically(path, |w| {
+    write_atomically(path, |w| {
         w.write_all(text.as_bytes())
             .map_err(|source| levelset_grid::Error::Io {
                 path: path.to_path_buf(),
@@ -667,7 +664,7 @@ fn cmd_demo(out: &Path) -> CliResult<()> {
             .count()
     )?;
     let json = out.join("slices.json");
-    output::write_atomically(&json, |w| {
+    write_atomically(&json, |w| {
         output::write_slices_json(w, Axis::Z, h, 0.0, &layers)
     })
     .map_err(lib)?;
@@ -676,9 +673,9 @@ fn cmd_demo(out: &Path) -> CliResult<()> {
     let pic = output::slices_svg(
         Axis::Z,
         &layers,
-        &SvgOptions {
+        &output::SvgOptions {
             max_layers: 16,
-            ..SvgOptions::default()
+            ..output::SvgOptions::default()
         },
     );
     write_text(&svg, &pic)?;

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use glam::DVec3;
-use levelset_grid::output::{self, PathHeader, SvgOptions};
 use levelset_grid::{Axis, BuildState, LayerPlan, LevelSetGrid, PathLayer, PathSettings, Tool};
 
+use crate::output::{self, PathHeader, SvgOptions};
 use crate::{BuildArgs, CliResult};
 
 #[derive(Args, Debug)]
@@ -86,18 +86,13 @@ fn write_paths(
     header: &PathHeader,
     layers: &[PathLayer],
 ) -> CliResult<()> {
-    let views = output::path_views(layers);
     match format {
-        PathFormat::Json => crate::emit(out, |w| output::write_paths_json(w, header, &views)),
-        PathFormat::Csv => crate::emit(out, |w| output::write_paths_csv(w, &views)),
+        PathFormat::Json => crate::emit(out, |w| output::write_paths_json(w, header, layers)),
+        PathFormat::Csv => crate::emit(out, |w| output::write_paths_csv(w, layers)),
         PathFormat::Svg => {
-            let svg = output::paths_svg(header, &views, &SvgOptions::default());
+            let svg = output::paths_svg(header, layers, &SvgOptions::default());
             crate::emit(out, |w| {
-                w.write_all(svg.as_bytes())
-                    .map_err(|source| levelset_grid::Error::Io {
-                        path: "<output>".into(),
-                        source,
-                    })
+                w.write_all(svg.as_bytes()).map_err(output::stream_error)
             })
         }
     }
