@@ -1,5 +1,5 @@
 //! lsg's output files: slice and surface-path JSON ([`json`]), SVG pictures ([`svg`]) and
-//! path CSV ([`csv`](self::csv)). The formats are the README's; external checkers read the JSON.
+//! path CSV ([`csv`]). The formats are the README's; external checkers read the JSON.
 //!
 //! The writers report failures of the stream as [`Error::Io`] at `<output>`, the name
 //! [`write_atomically`](levelset_grid::write_atomically) replaces with the file's.
