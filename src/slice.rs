@@ -52,6 +52,7 @@ impl<'a> LayerProgress<'a> {
 
 /// One sliced layer: its plane and its contours.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Layer {
     /// World position of the plane along the slicing axis.
     pub position: f64,
@@ -71,6 +72,7 @@ impl Layer {
 
 /// Where to put the layers.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LayerPlan {
     /// These world positions, as given.
     Positions(Vec<f64>),
@@ -84,6 +86,7 @@ pub enum LayerPlan {
 
 /// Slicing request: axis, plan, optional range and iso level.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SliceSettings {
     /// The slicing axis (z for print layers).
     pub axis: Axis,
