@@ -6,9 +6,13 @@
 
 mod native;
 
-pub(crate) use bridge::{BodyPart, Clip, CsgOp, GridAxis, PointKernel, SweepOp, SweptMove};
+pub(crate) use bridge::{
+    BodyPart, Clip, CsgOp, GridAxis, Point3, PointKernel, SignMethod, SignParams, SignStats,
+    SignTriangle, SweepOp, SweptMove,
+};
 pub(crate) use native::{
-    log_openvdb_warning, point_kernel, vector_kernels_available, Bead, DepositBounds, NativeGrid,
+    log_openvdb_warning, point_kernel, vector_kernels_available, winding_numbers, Bead,
+    DepositBounds, NativeGrid,
 };
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -229,6 +233,51 @@ mod bridge {
         height: u32,
     }
 
+    /// How a signed build decides the sign of its band voxels (see `crate::SignMode`).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[repr(u8)]
+    enum SignMethod {
+        /// The angle-weighted pseudonormal of each voxel's closest feature.
+        Exact = 0,
+        /// The generalized winding number against `SignParams::threshold`.
+        Winding = 1,
+    }
+
+    /// What the sign step needs of one triangle beyond its corners: the pseudonormals of its
+    /// edges (edge e from corner e to corner e + 1), which of its edges and corners are open
+    /// or non-manifold (their pseudonormals say nothing).
+    #[derive(Debug, Clone, Copy, PartialEq, Default)]
+    struct SignTriangle {
+        edge_normals: [Point3; 3],
+        uncertain_edges: [bool; 3],
+        uncertain_vertices: [bool; 3],
+    }
+
+    /// A signed build's settings: voxel size (world units), band half widths (voxels), the
+    /// method and the winding number above which a point is inside.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct SignParams {
+        voxel_size: f64,
+        exterior_width: f32,
+        interior_width: f32,
+        method: SignMethod,
+        threshold: f64,
+    }
+
+    /// What the sign step did, in band (active) voxels.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    struct SignStats {
+        band_voxels: u64,
+        /// Active voxels without a closest polygon (their sign stands).
+        unindexed_voxels: u64,
+        corrected_voxels: u64,
+        /// Of the corrected voxels, those that became inside.
+        to_inside: u64,
+        winding_evaluations: u64,
+        /// Voxels decided by a winding number between 0.25 and 0.75.
+        ambiguous_voxels: u64,
+    }
+
     extern "Rust" {
         type ProgressSink;
         fn progress_report(sink: &ProgressSink, percent: i32) -> bool;
@@ -411,6 +460,27 @@ mod bridge {
             -> Result<UniquePtr<SurfaceMesh>>;
         fn mesh_points(m: &SurfaceMesh) -> &[MeshPoint];
         fn mesh_triangles(m: &SurfaceMesh) -> &[MeshTriangle];
+
+        include!("levelset-grid/cpp/sign.h");
+        /// meshToVolume with its closest-polygon index grid, every active voxel's sign decided
+        /// from the mesh (`params.method`), then a signed flood fill; `stats` says what changed.
+        fn mesh_to_level_set_signed(
+            points: &[MeshPoint],
+            triangles: &[MeshTriangle],
+            features: &[SignTriangle],
+            vertex_normals: &[Point3],
+            params: &SignParams,
+            progress: &ProgressSink,
+            stats: &mut SignStats,
+        ) -> Result<UniquePtr<Grid>>;
+        /// Generalized winding numbers of the triangles at `queries` (world units), by a BVH
+        /// with dipole far fields.
+        fn winding_numbers(
+            points: &[MeshPoint],
+            triangles: &[MeshTriangle],
+            queries: &[Point3],
+            out: &mut [f64],
+        ) -> Result<()>;
     }
 }
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use glam::{DVec3, IVec3};
 
 use crate::ffi::{NativeGrid, ProgressFn, ProgressSink};
-use crate::{Error, Result, TriangleMesh};
+use crate::{Error, Result, SignMode, SignReport, TriangleMesh};
 
 mod query;
 
@@ -34,6 +34,8 @@ pub struct BuildSettings {
     pub interior_width: f32,
     /// Refuse to build when the estimated memory exceeds this many bytes.
     pub memory_limit: u64,
+    /// How the band's signs are decided (default [`SignMode::Auto`]).
+    pub sign: SignMode,
     progress: Option<ProgressFn>,
     cancel: Option<Arc<AtomicBool>>,
 }
@@ -45,6 +47,7 @@ impl std::fmt::Debug for BuildSettings {
             .field("exterior_width", &self.exterior_width)
             .field("interior_width", &self.interior_width)
             .field("memory_limit", &self.memory_limit)
+            .field("sign", &self.sign)
             .field("progress", &self.progress.is_some())
             .field("cancel", &self.cancel.is_some())
             .finish()
@@ -59,6 +62,7 @@ impl BuildSettings {
             exterior_width: DEFAULT_HALF_WIDTH,
             interior_width: DEFAULT_HALF_WIDTH,
             memory_limit: DEFAULT_MEMORY_LIMIT,
+            sign: SignMode::Auto,
             progress: None,
             cancel: None,
         }
@@ -85,6 +89,12 @@ impl BuildSettings {
     /// Sets the memory limit in bytes.
     pub fn memory_limit(mut self, bytes: u64) -> Self {
         self.memory_limit = bytes;
+        self
+    }
+
+    /// Sets how the band's signs are decided.
+    pub fn sign(mut self, mode: SignMode) -> Self {
+        self.sign = mode;
         self
     }
 
@@ -226,19 +236,36 @@ impl LevelSetGrid {
         r.map(|inner| Self { inner })
     }
 
-    /// Builds the level set of a closed mesh with OpenVDB's meshToVolume (the routine behind
-    /// `tools::meshToLevelSet`), after checking the settings and the estimated memory.
+    /// Builds the level set of a mesh with OpenVDB's meshToVolume (the routine behind
+    /// `tools::meshToLevelSet`), after checking the settings and the estimated memory, its
+    /// band signed as [`BuildSettings::sign`] says (see [`from_mesh_with_report`](Self::from_mesh_with_report)).
     ///
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a bad voxel size or half width,
     /// [`Error::TooLarge`] above the memory limit, [`Error::Cancelled`] if the cancel flag was
     /// set, and [`Error::InvalidMesh`] when OpenVDB silently produced a wrong grid: empty (the
-    /// mesh is smaller than a voxel), or without any interior (an open mesh whose holes are
-    /// wider than about 2.5 voxels lets the sign flood fill leak everywhere); also when the
+    /// mesh is smaller than a voxel), or without any interior (with [`SignMode::Flood`], an
+    /// open mesh whose holes are wider than about 2.5 voxels lets the flood fill leak
+    /// everywhere; with the winding number, a mesh that encloses nothing); also when the
     /// mesh reaches more than 2²⁰ voxels from the origin, beyond what OpenVDB's f32 voxel
     /// indices resolve.
     pub fn from_mesh(mesh: &TriangleMesh, settings: &BuildSettings) -> Result<Self> {
+        Ok(Self::from_mesh_with_report(mesh, settings)?.0)
+    }
+
+    /// As [`from_mesh`](Self::from_mesh), with what the sign step found and did: the mesh's
+    /// topology, the mode used, the band voxels whose sign was corrected, ambiguous voxels and
+    /// warnings where material may be missing.
+    ///
+    /// # Errors
+    ///
+    /// As [`from_mesh`](Self::from_mesh); also [`Error::InvalidParameter`] for
+    /// [`SignMode::Exact`] on a mesh that is not closed and consistently oriented.
+    pub fn from_mesh_with_report(
+        mesh: &TriangleMesh,
+        settings: &BuildSettings,
+    ) -> Result<(Self, SignReport)> {
         settings.validate()?;
         let (lo, hi) = mesh.bbox();
         let h = settings.voxel_size;
@@ -258,20 +285,14 @@ impl LevelSetGrid {
         }
         check_memory(settings.estimate(mesh), settings.memory_limit)?;
         let sink = ProgressSink::new(settings.progress.clone(), settings.cancel.clone());
-        let result = NativeGrid::from_mesh(
-            mesh.vertices(),
-            mesh.triangles(),
-            settings.voxel_size,
-            (settings.exterior_width, settings.interior_width),
-            &sink,
-        );
+        let (result, report) = crate::sign::build(mesh, settings, &sink)?;
         // OpenVDB returns the partial grid of an interrupted build without an error.
         if sink.cancelled() {
             return Err(Error::Cancelled);
         }
         let grid = Self::wrap(result)?;
         grid.check_built()?;
-        Ok(grid)
+        Ok((grid, report))
     }
 
     fn check_built(&self) -> Result<()> {

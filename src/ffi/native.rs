@@ -8,7 +8,10 @@ use std::sync::OnceLock;
 use cxx::UniquePtr;
 use glam::{DVec3, IVec3, Vec3};
 
-use super::bridge::{self, ConstantTile, DenseTile, GridAxis, Ijk, Point3, PointKernel};
+use super::bridge::{
+    self, ConstantTile, DenseTile, GridAxis, Ijk, Point3, PointKernel, SignParams, SignStats,
+    SignTriangle,
+};
 use super::ProgressSink;
 use crate::error::{Error, Result};
 use crate::section::Axis;
@@ -115,6 +118,29 @@ impl NativeGrid {
             interior,
             progress,
         ))
+    }
+
+    /// The level set of a mesh as [`from_mesh`](Self::from_mesh) builds it, every band
+    /// voxel's sign then decided from the mesh (`params.method`), and what changed.
+    pub fn from_mesh_signed(
+        vertices: &[Vec3],
+        triangles: &[[u32; 3]],
+        features: &[SignTriangle],
+        vertex_normals: &[DVec3],
+        params: &SignParams,
+        progress: &ProgressSink,
+    ) -> Result<(Self, SignStats)> {
+        let mut stats = SignStats::default();
+        let grid = Self::new(bridge::mesh_to_level_set_signed(
+            bytemuck::cast_slice(vertices),
+            bytemuck::cast_slice(triangles),
+            features,
+            points(vertex_normals),
+            params,
+            progress,
+            &mut stats,
+        ))?;
+        Ok((grid, stats))
     }
 
     /// OpenVDB's own tools::meshToLevelSet.
@@ -439,6 +465,23 @@ impl DensePlane {
     pub fn values(&self) -> &[f32] {
         bridge::plane_values(&self.0)
     }
+}
+
+/// The generalized winding numbers of a mesh at world points (hierarchical, in parallel).
+pub(crate) fn winding_numbers(
+    vertices: &[Vec3],
+    triangles: &[[u32; 3]],
+    queries: &[DVec3],
+) -> Result<Vec<f64>> {
+    let mut out = vec![0.0; queries.len()];
+    bridge::winding_numbers(
+        bytemuck::cast_slice(vertices),
+        bytemuck::cast_slice(triangles),
+        points(queries),
+        &mut out,
+    )
+    .map_err(Error::from_cxx)?;
+    Ok(out)
 }
 
 /// Logs `message` as a warning through OpenVDB's logger.

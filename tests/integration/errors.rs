@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
-use levelset_grid::{BuildSettings, Error, LevelSetGrid, TriangleMesh};
+use levelset_grid::{BuildSettings, Error, LevelSetGrid, SignMode, TriangleMesh};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
@@ -305,9 +305,14 @@ fn open_mesh_with_a_large_hole_has_no_interior() {
         .collect();
     let mesh = TriangleMesh::new(v, open).unwrap();
     assert!(!mesh.is_closed());
-    let e = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.5)).unwrap_err();
+    // OpenVDB's flood fill leaks through the hole: refused.
+    let flood = BuildSettings::new(0.5).sign(SignMode::Flood);
+    let e = LevelSetGrid::from_mesh(&mesh, &flood).unwrap_err();
     assert!(matches!(e, Error::InvalidMesh { .. }), "{e:?}");
     assert!(e.to_string().contains("no interior"), "{e}");
+    // The winding number (the default for open meshes) keeps the bowl's bottom inside.
+    let g = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.5)).unwrap();
+    assert!(g.is_inside(&[DVec3::new(0.0, 0.0, -8.0)]).unwrap()[0]);
 }
 
 #[test]
@@ -325,6 +330,7 @@ fn progress_callback_cancelling_mid_build_cancels() {
     let calls = Arc::new(AtomicUsize::new(0));
     let (f, c) = (flag.clone(), calls.clone());
     let settings = BuildSettings::new(0.2)
+        .sign(SignMode::Flood)
         .cancel_flag(flag.clone())
         .on_progress(move |p| {
             assert!((0.0..=1.0).contains(&p));
@@ -336,6 +342,13 @@ fn progress_callback_cancelling_mid_build_cancels() {
     assert!(flag.load(Ordering::SeqCst));
     // OpenVDB stops at its first check after the flag is set.
     assert_eq!(calls.load(Ordering::SeqCst), 1);
+    // The signed build stops there too, and checks at most once more before its sign step.
+    calls.store(0, Ordering::SeqCst);
+    flag.store(false, Ordering::SeqCst);
+    let e = LevelSetGrid::from_mesh(&sphere_mesh(), &settings.clone().sign(SignMode::Exact))
+        .unwrap_err();
+    assert!(matches!(e, Error::Cancelled), "{e:?}");
+    assert!(calls.load(Ordering::SeqCst) <= 2);
 
     // Without cancelling, the same settings report progress and build.
     let calls = Arc::new(AtomicUsize::new(0));

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::DVec3;
-use levelset_grid::{Axis, BuildSettings, Error, LayerPlan, LevelSetGrid, SliceSettings};
+use levelset_grid::{Axis, BuildSettings, Error, LayerPlan, LevelSetGrid, SignMode, SliceSettings};
 
 use levelset_grid::TriangleMesh;
 
@@ -430,9 +430,13 @@ fn a_cube_on_voxel_planes_at_half_width_one_has_an_interior() {
     let c = cube(glam::Vec3::ZERO, 10.0);
     let g = LevelSetGrid::from_mesh(&c, &BuildSettings::new(0.2).half_width(1.0)).unwrap();
     assert!(g.is_inside(&[DVec3::splat(5.0)]).unwrap()[0]);
-    // The same cube with one face missing leaks: still refused at half width 1.
+    // The same cube with one face missing leaks OpenVDB's flood fill: still refused at half
+    // width 1.
     let open = TriangleMesh::new(c.vertices().to_vec(), c.triangles()[2..].to_vec()).unwrap();
-    let e = LevelSetGrid::from_mesh(&open, &BuildSettings::new(0.2).half_width(1.0)).unwrap_err();
+    let flood = BuildSettings::new(0.2)
+        .half_width(1.0)
+        .sign(SignMode::Flood);
+    let e = LevelSetGrid::from_mesh(&open, &flood).unwrap_err();
     assert!(e.to_string().contains("no interior"), "{e}");
 }
 

@@ -12,6 +12,7 @@ mod msrv;
 mod pathing;
 mod removal;
 mod section;
+mod sign;
 mod slicing;
 mod validity;
 mod vdbcheck;

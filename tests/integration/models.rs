@@ -1,17 +1,18 @@
 //! The real meshes of $LSG_MODELS through the grid builder.
 
-use levelset_grid::{reference, BuildSettings, Error, LevelSetGrid};
+use levelset_grid::{reference, BuildSettings, Error, LevelSetGrid, SignMode};
 
 use crate::common::{load, models_dir, MODELS};
 
 #[test]
-fn watertight_models_match_openvdb_mesh_to_level_set_exactly() {
+fn watertight_models_match_openvdb_mesh_to_level_set_exactly_by_flood() {
     let Some(dir) = models_dir() else {
         return;
     };
     for m in MODELS.iter().filter(|m| m.watertight) {
         let mesh = load(&dir, m);
-        let ours = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.2)).unwrap();
+        let settings = BuildSettings::new(0.2).sign(SignMode::Flood);
+        let ours = LevelSetGrid::from_mesh(&mesh, &settings).unwrap();
         let theirs = reference::mesh_to_level_set(&mesh, 0.2, 3.0).unwrap();
         assert!(
             ours.identical(&theirs).unwrap(),

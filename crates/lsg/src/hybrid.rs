@@ -632,6 +632,17 @@ pub fn info_json(model: &Path, args: &BuildArgs) -> CliResult<()> {
         o.insert("triangles".into(), mesh.triangle_count().into());
         o.insert("closed".into(), mesh.is_closed().into());
     }
+    if let Some(r) = &m.sign {
+        o.insert("sign_mode".into(), r.used.name().into());
+        o.insert("boundary_edges".into(), r.topology.boundary_edges.into());
+        o.insert(
+            "non_manifold_edges".into(),
+            r.topology.non_manifold_edges.into(),
+        );
+        o.insert("sign_corrected_voxels".into(), r.corrected_voxels().into());
+        o.insert("ambiguous_voxels".into(), r.ambiguous_voxels.into());
+        o.insert("warnings".into(), r.warnings.clone().into());
+    }
     if let Some(t) = m.build_time {
         o.insert("build_seconds".into(), t.as_secs_f64().into());
     }

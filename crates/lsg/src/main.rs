@@ -3,6 +3,7 @@
 //! ```text
 //! lsg demo [--out DIR]
 //! lsg convert MODEL OUT.vdb [--voxel H] [--half-width W] [--scale S]
+//!             [--sign auto|flood|exact|winding]
 //! lsg info MODEL|FILE.vdb
 //! lsg slice MODEL [--axis z] [--step MM | --every N] [--from MM] [--to MM] [--level D]
 //!                 [--format json|svg] [-o OUT]
@@ -20,7 +21,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use levelset_grid::output::{self, SvgOptions};
 use levelset_grid::{
-    Axis, BuildSettings, Layer, LayerPlan, LevelSetGrid, MeshSettings, SliceSettings, TriangleMesh,
+    Axis, BuildSettings, Layer, LayerPlan, LevelSetGrid, MeshSettings, SignMode, SignReport,
+    SliceSettings, TriangleMesh,
 };
 
 /// `println!` for everything lsg prints on stdout: returns a [`CliResult`] so that a closed
@@ -120,6 +122,10 @@ struct BuildArgs {
     /// The grid to read from a .vdb file (default: the first float level set).
     #[arg(long, value_name = "NAME")]
     grid: Option<String>,
+    /// How a mesh's inside is decided: auto (exact for closed meshes, winding otherwise),
+    /// flood (OpenVDB's own), exact (closed meshes only) or winding.
+    #[arg(long, value_name = "MODE", default_value = "auto", value_parser = parse_sign)]
+    sign: SignMode,
 }
 
 #[derive(Args, Debug)]
@@ -175,6 +181,10 @@ struct MeshArgs {
 enum SliceFormat {
     Json,
     Svg,
+}
+
+fn parse_sign(s: &str) -> Result<SignMode, String> {
+    s.trim().parse().map_err(lib)
 }
 
 fn positive(s: &str) -> Result<f64, String> {
@@ -251,6 +261,8 @@ struct Model {
     grid: LevelSetGrid,
     mesh: Option<TriangleMesh>,
     build_time: Option<Duration>,
+    /// What the build's sign step did (meshes only).
+    sign: Option<SignReport>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -283,8 +295,11 @@ fn read_mesh(path: &Path, scale: f64) -> CliResult<TriangleMesh> {
     }
 }
 
-fn build(mesh: &TriangleMesh, args: &BuildArgs) -> CliResult<(LevelSetGrid, Duration)> {
-    let mut settings = BuildSettings::new(args.voxel).half_width(args.half_width as f32);
+/// The grid of a mesh, its build time and sign report; the report's warnings go to stderr.
+fn build(mesh: &TriangleMesh, args: &BuildArgs) -> CliResult<(LevelSetGrid, Duration, SignReport)> {
+    let mut settings = BuildSettings::new(args.voxel)
+        .half_width(args.half_width as f32)
+        .sign(args.sign);
     let pb = bar(1000, "building");
     if let Some(pb) = &pb {
         let pb = pb.clone();
@@ -292,11 +307,15 @@ fn build(mesh: &TriangleMesh, args: &BuildArgs) -> CliResult<(LevelSetGrid, Dura
             .on_progress(move |p| pb.set_position((f64::from(p.clamp(0.0, 1.0)) * 1000.0) as u64));
     }
     let t = Instant::now();
-    let grid = LevelSetGrid::from_mesh(mesh, &settings);
+    let built = LevelSetGrid::from_mesh_with_report(mesh, &settings);
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    Ok((grid.map_err(lib)?, t.elapsed()))
+    let (grid, report) = built.map_err(lib)?;
+    for w in &report.warnings {
+        eprintln!("lsg: warning: {w}");
+    }
+    Ok((grid, t.elapsed(), report))
 }
 
 fn load(path: &Path, args: &BuildArgs) -> CliResult<Model> {
@@ -307,15 +326,17 @@ fn load(path: &Path, args: &BuildArgs) -> CliResult<Model> {
                 grid,
                 mesh: None,
                 build_time: None,
+                sign: None,
             })
         }
         Kind::Mesh => {
             let mesh = read_mesh(path, args.scale)?;
-            let (grid, t) = build(&mesh, args)?;
+            let (grid, t, report) = build(&mesh, args)?;
             Ok(Model {
                 grid,
                 mesh: Some(mesh),
                 build_time: Some(t),
+                sign: Some(report),
             })
         }
     }
@@ -450,6 +471,49 @@ fn print_figures(rows: &[(&str, String)]) -> CliResult<()> {
     Ok(())
 }
 
+/// The rows of `lsg info` for a build's sign report.
+fn sign_rows(r: &SignReport) -> Vec<(&'static str, String)> {
+    let t = &r.topology;
+    let mut rows = vec![
+        (
+            "edges",
+            format!(
+                "{} boundary, {} non-manifold, {} misoriented; {} shells",
+                t.boundary_edges, t.non_manifold_edges, t.misoriented_edges, t.shells
+            ),
+        ),
+        (
+            "sign",
+            if r.requested == SignMode::Auto {
+                format!("{} (picked by auto)", r.used)
+            } else {
+                r.used.to_string()
+            },
+        ),
+        (
+            "sign corrected",
+            format!(
+                "{} of {} band voxels ({} to inside, {} to outside)",
+                r.corrected_voxels(),
+                r.band_voxels,
+                r.corrected_to_inside,
+                r.corrected_to_outside
+            ),
+        ),
+    ];
+    if r.used == SignMode::Winding {
+        rows.push((
+            "ambiguous",
+            format!(
+                "{} band voxels (winding number 0.25..0.75), {} evaluations",
+                r.ambiguous_voxels, r.winding_evaluations
+            ),
+        ));
+    }
+    rows.extend(r.warnings.iter().map(|w| ("warning", w.clone())));
+    rows
+}
+
 fn cmd_info(model: &Path, args: &BuildArgs) -> CliResult<()> {
     let mut rows: Vec<(&str, String)> = vec![("file", model.display().to_string())];
     let m = load(model, args)?;
@@ -464,6 +528,9 @@ fn cmd_info(model: &Path, args: &BuildArgs) -> CliResult<()> {
                 "no (open or non-manifold edges)".into()
             },
         ));
+        if let Some(r) = &m.sign {
+            rows.extend(sign_rows(r));
+        }
         rows.push((
             "mesh bbox",
             format!(

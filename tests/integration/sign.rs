@@ -1,0 +1,369 @@
+//! Sign modes: the band's inside/outside against exact references (parry's pseudonormal
+//! inside test for closed meshes, the winding number summed over every triangle for open
+//! ones), on small meshes and on the models of $LSG_MODELS (issue 14's acceptance figures).
+
+use std::collections::HashMap;
+
+use glam::{DVec2, DVec3, IVec3, Vec3};
+use levelset_grid::{
+    reference, Axis, BuildSettings, Error, LevelSetGrid, SignMode, SignReport, TriangleMesh,
+};
+use parry3d_f64::math::Vector;
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use rayon::prelude::*;
+
+use crate::common::{load, models_dir, Model, MODELS};
+
+const H: f64 = 0.2;
+
+/// Voxel centres nearer the mesh than this lie on it: either sign is right there.
+const ON_SURFACE: f64 = 1e-3 * H;
+
+/// The active voxels of a grid and their values.
+fn band(grid: &LevelSetGrid) -> HashMap<IVec3, f32> {
+    let mut out = HashMap::new();
+    grid.for_each_active_batch(256, |ijk, v| {
+        out.extend(ijk.iter().copied().zip(v.iter().copied()))
+    })
+    .unwrap();
+    out
+}
+
+/// The winding number at `p`, summed exactly over every triangle.
+fn exact_winding(mesh: &TriangleMesh, p: DVec3) -> f64 {
+    let v = mesh.vertices();
+    mesh.triangles()
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| v[i as usize].as_dvec3() - p);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+            2.0 * num.atan2(den)
+        })
+        .sum::<f64>()
+        / (4.0 * std::f64::consts::PI)
+}
+
+fn parry(mesh: &TriangleMesh, oriented: bool) -> TriMesh {
+    let vertices = mesh
+        .vertices()
+        .iter()
+        .map(|v| Vector::new(f64::from(v.x), f64::from(v.y), f64::from(v.z)))
+        .collect();
+    let flags = if oriented {
+        TriMeshFlags::ORIENTED
+    } else {
+        TriMeshFlags::empty()
+    };
+    TriMesh::with_flags(vertices, mesh.triangles().to_vec(), flags).unwrap()
+}
+
+/// Projects `p` onto the mesh: (distance, inside by parry's pseudonormals).
+fn project(mesh: &TriMesh, p: DVec3) -> (f64, bool) {
+    let q = Vector::new(p.x, p.y, p.z);
+    let proj = mesh.project_local_point(q, false);
+    ((proj.point - q).length(), proj.is_inside)
+}
+
+/// The band voxels of `grid` (every `every`-th) off the surface, with whether `truth` calls
+/// them inside.
+fn judged(
+    grid: &HashMap<IVec3, f32>,
+    every: usize,
+    truth: &(dyn Fn(DVec3) -> Option<bool> + Sync),
+) -> Vec<(IVec3, f32, bool)> {
+    let mut voxels: Vec<(IVec3, f32)> = grid.iter().map(|(k, v)| (*k, *v)).collect();
+    voxels.sort_by_key(|(k, _)| (k.x, k.y, k.z));
+    voxels
+        .into_par_iter()
+        .step_by(every)
+        .filter_map(|(k, v)| truth(k.as_dvec3() * H).map(|t| (k, v, t)))
+        .collect()
+}
+
+fn model(file: &str) -> Option<(TriangleMesh, &'static Model)> {
+    let dir = models_dir()?;
+    let m = MODELS.iter().find(|m| m.file == file).unwrap();
+    Some((load(&dir, m), m))
+}
+
+fn build(mesh: &TriangleMesh, mode: SignMode) -> (LevelSetGrid, SignReport) {
+    LevelSetGrid::from_mesh_with_report(mesh, &BuildSettings::new(H).sign(mode)).unwrap()
+}
+
+/// A closed axis-aligned box mesh from `lo` to `hi`, wound counter-clockwise seen from
+/// outside.
+fn cuboid(lo: Vec3, hi: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let v: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, t)
+}
+
+/// Two boxes 4 mm wide facing each other across a slot `gap` wide centred on x = 0.
+fn slotted(gap: f32) -> TriangleMesh {
+    let (mut v, mut t) = cuboid(Vec3::new(-4.0, -2.0, -2.0), Vec3::new(-gap / 2.0, 2.0, 2.0));
+    let (v2, t2) = cuboid(Vec3::new(gap / 2.0, -2.0, -2.0), Vec3::new(4.0, 2.0, 2.0));
+    let n = v.len() as u32;
+    v.extend(v2);
+    t.extend(t2.into_iter().map(|tri| tri.map(|i| i + n)));
+    TriangleMesh::new(v, t).unwrap()
+}
+
+#[test]
+fn flood_is_the_plain_build_bit_for_bit() {
+    let (v, t) = crate::common::uv_sphere(2.0, 24, 48);
+    for mesh in [slotted(0.3), TriangleMesh::new(v, t).unwrap()] {
+        let (flood, report) = build(&mesh, SignMode::Flood);
+        let plain = reference::mesh_to_level_set(&mesh, H, 3.0).unwrap();
+        assert!(flood.identical(&plain).unwrap());
+        assert_eq!(report.used, SignMode::Flood);
+        assert_eq!(report.corrected_voxels(), 0);
+        assert!(report.warnings.is_empty(), "{report}");
+    }
+}
+
+#[test]
+fn auto_is_the_default_and_picks_by_the_mesh() {
+    assert_eq!(BuildSettings::new(H).sign, SignMode::Auto);
+    let closed = slotted(0.3);
+    let (_, report) = build(&closed, SignMode::Auto);
+    assert_eq!(report.used, SignMode::Exact);
+    assert!(report.topology.closed());
+    assert_eq!(report.topology.shells, 2);
+    // A box without its top: open, so the winding number decides, and says so.
+    let (v, t) = cuboid(Vec3::splat(-2.0), Vec3::splat(2.0));
+    let open = TriangleMesh::new(v, t[..2].iter().chain(&t[4..]).copied().collect()).unwrap();
+    let (grid, report) = build(&open, SignMode::Auto);
+    assert_eq!(report.used, SignMode::Winding);
+    assert_eq!(report.topology.boundary_edges, 4);
+    assert!(report.to_string().contains("picked by auto"), "{report}");
+    // Its bottom half is inside by the winding number (w > 3/4 there).
+    let inside = grid.values_at(&[IVec3::new(0, 0, -5)]).unwrap()[0];
+    assert!(inside < 0.0, "{inside}");
+    match LevelSetGrid::from_mesh(&open, &BuildSettings::new(H).sign(SignMode::Exact)) {
+        Err(Error::InvalidParameter { .. }) => {}
+        other => panic!("exact on an open mesh: {other:?}"),
+    }
+}
+
+#[test]
+fn exact_keeps_a_slot_narrower_than_the_band_open() {
+    // 0.3 mm = 1.5 voxels: the flood fill closes it; the plane x = 0 lies inside it.
+    let mesh = slotted(0.3);
+    let in_slot = |g: &LevelSetGrid| {
+        let ijk: Vec<IVec3> = (-8..=8)
+            .flat_map(|j| (-8..=8).map(move |k| IVec3::new(0, j, k)))
+            .collect();
+        g.values_at(&ijk).unwrap()
+    };
+    let (flood, _) = build(&mesh, SignMode::Flood);
+    assert!(
+        in_slot(&flood).iter().any(|&v| v < 0.0),
+        "the flood fill closes the slot"
+    );
+    for mode in [SignMode::Auto, SignMode::Exact] {
+        let (g, report) = build(&mesh, mode);
+        assert!(in_slot(&g).iter().all(|&v| v > 0.0), "{mode}");
+        assert!(report.corrected_to_outside > 0);
+        assert_eq!(report.corrected_to_inside, 0, "{report}");
+    }
+}
+
+/// Closed models: Auto (exact) differs from the flood fill only where the flood fill's sign
+/// is wrong, and agrees with parry's exact test at every band voxel off the surface.
+#[test]
+fn closed_models_change_only_where_the_flood_fill_was_wrong() {
+    let Some(dir) = models_dir() else {
+        return;
+    };
+    for m in MODELS.iter().filter(|m| m.watertight) {
+        let mesh = load(&dir, m);
+        let truth = parry(&mesh, true);
+        let (flood, _) = build(&mesh, SignMode::Flood);
+        let (ours, report) = build(&mesh, SignMode::Auto);
+        assert_eq!(report.used, SignMode::Exact, "{}", m.file);
+        let (b_flood, b_ours) = (band(&flood), band(&ours));
+        assert_eq!(b_flood.len(), b_ours.len(), "{}", m.file);
+        let changed: Vec<(IVec3, f32)> = b_ours
+            .iter()
+            .filter(|(k, v)| b_flood[k].to_bits() != v.to_bits())
+            .map(|(k, v)| (*k, *v))
+            .collect();
+        let wrongly_changed = changed
+            .par_iter()
+            .filter(|(k, v)| {
+                let (d, inside) = project(&truth, k.as_dvec3() * H);
+                d <= ON_SURFACE || inside != (*v < 0.0) || (b_flood[k] < 0.0) == inside
+            })
+            .count();
+        // Sampled: the largest models hold tens of millions of band voxels.
+        let every = 1 + b_ours.len() / 400_000;
+        let sample = judged(&b_ours, every, &|p| {
+            let (d, inside) = project(&truth, p);
+            (d > ON_SURFACE).then_some(inside)
+        });
+        let wrong = sample.iter().filter(|(_, v, t)| (*v < 0.0) != *t).count();
+        eprintln!(
+            "{}: {} changed ({} to outside), {wrongly_changed} not corrections; {wrong} of {} \
+             sampled voxels wrong",
+            m.file,
+            changed.len(),
+            report.corrected_to_outside,
+            sample.len()
+        );
+        assert_eq!(wrongly_changed, 0, "{}", m.file);
+        assert!(wrong as f64 <= 1e-4 * sample.len() as f64, "{}", m.file);
+    }
+}
+
+/// tolerance_test: the flood fill fills the pin gaps; the exact sign leaves a few centres
+/// filled, every one within 0.05 voxel of a wall.
+#[test]
+fn tolerance_test_gaps_stay_open() {
+    let Some((mesh, _)) = model("tolerance_test.stl") else {
+        return;
+    };
+    let truth = parry(&mesh, true);
+    for (mode, expect_filled) in [(SignMode::Flood, true), (SignMode::Auto, false)] {
+        let (g, _) = build(&mesh, mode);
+        // Outside centres filled: in the gaps (the only places the flood fill fills).
+        let filled: Vec<(f64, IVec3)> = band(&g)
+            .into_par_iter()
+            .filter(|(_, v)| *v < 0.0)
+            .filter_map(|(k, _)| {
+                let (d, inside) = project(&truth, k.as_dvec3() * H);
+                (d > ON_SURFACE && !inside).then_some((d, k))
+            })
+            .collect();
+        eprintln!(
+            "tolerance_test {mode}: {} outside centres filled",
+            filled.len()
+        );
+        if expect_filled {
+            assert!(filled.len() > 10_000, "{mode}: {}", filled.len());
+        } else {
+            assert!(filled.len() <= 20, "{mode}: {filled:?}");
+            assert!(
+                filled.iter().all(|(d, _)| *d < 0.05 * H),
+                "{mode}: {filled:?}"
+            );
+        }
+    }
+}
+
+/// Open and broken models against the winding number: the share of band voxels (off the
+/// surface) inside by w > 3/4 that come out outside, and of all that disagree.
+fn winding_figures(mesh: &TriangleMesh, grid: &LevelSetGrid, every: usize) -> (f64, f64) {
+    let near = parry(mesh, false);
+    let sample = judged(&band(grid), every, &|p| {
+        (project(&near, p).0 > ON_SURFACE).then(|| exact_winding(mesh, p) > 0.75)
+    });
+    let inside = sample.iter().filter(|s| s.2).count();
+    let lost = sample.iter().filter(|s| s.2 && s.1 > 0.0).count();
+    let wrong = sample.iter().filter(|s| s.2 != (s.1 < 0.0)).count();
+    (
+        lost as f64 / inside.max(1) as f64,
+        wrong as f64 / sample.len() as f64,
+    )
+}
+
+#[test]
+fn teapot_keeps_its_interior() {
+    let Some((mesh, _)) = model("teapot.stl") else {
+        return;
+    };
+    let (g, report) = build(&mesh, SignMode::Auto);
+    assert_eq!(report.used, SignMode::Winding);
+    let (lost, wrong) = winding_figures(&mesh, &g, 3);
+    eprintln!(
+        "teapot: {:.3} % of inside lost, {:.3} % wrong\n{report}",
+        lost * 100.0,
+        wrong * 100.0
+    );
+    assert!(lost <= 0.01, "{lost}");
+    // Material on every layer of its height.
+    let (lo, hi) = mesh.bbox();
+    let positions: Vec<f64> = (0..)
+        .map(|i| f64::from(lo.z) + 0.1 + 0.5 * f64::from(i))
+        .take_while(|&z| z < f64::from(hi.z) - 0.1)
+        .collect();
+    let layers = g.slice_at(Axis::Z, &positions, 0.0, None).unwrap();
+    for l in &layers {
+        let area: f64 = l.polygons().iter().map(|p| p.area()).sum();
+        assert!(area > 0.0, "teapot: no material at z = {}", l.position);
+    }
+}
+
+#[test]
+fn bridge_spiral_test_agrees_with_the_winding_number() {
+    let Some((mesh, _)) = model("bridge_spiral_test.stl") else {
+        return;
+    };
+    let (g, report) = build(&mesh, SignMode::Auto);
+    assert_eq!(report.used, SignMode::Winding);
+    let (lost, wrong) = winding_figures(&mesh, &g, 16);
+    eprintln!(
+        "bridge_spiral_test: {:.3} % of inside lost, {:.3} % wrong\n{report}",
+        lost * 100.0,
+        wrong * 100.0
+    );
+    assert!(wrong <= 0.0015, "{wrong}");
+}
+
+#[test]
+fn extra_surface_broken_makes_no_material_of_its_stray_sheet() {
+    let Some((mesh, _)) = model("extra_surface_broken.stl") else {
+        return;
+    };
+    let (lo, hi) = mesh.bbox();
+    let centre = DVec2::new(f64::from(lo.x + hi.x), f64::from(lo.y + hi.y)) / 2.0;
+    let z0 = f64::from(lo.z);
+    let (flood, _) = build(&mesh, SignMode::Flood);
+    let (ours, report) = build(&mesh, SignMode::Auto);
+    assert_eq!(report.used, SignMode::Winding);
+    eprintln!("{report}");
+    let (b_flood, b_ours) = (band(&flood), band(&ours));
+    let near = parry(&mesh, false);
+    let (mut at_sheet, mut closed_part_changed) = (0, 0);
+    for (k, v) in &b_ours {
+        let p = k.as_dvec3() * H;
+        let r = (p.truncate() - centre).length();
+        // The disc base is 5 mm tall, the tube's outer radius 10 mm; the sheet stands on the
+        // base's rim (r = 20 mm): beyond the tube and above the base, nothing is material.
+        let sheet_side = p.z - z0 > 5.0 + 4.0 * H && r > 10.0 + 4.0 * H;
+        let near_sheet = (r - 20.0).abs() < 4.0 * H && p.z - z0 > 5.0 - 4.0 * H;
+        if sheet_side {
+            // Centres on the sheet itself are neither inside nor out.
+            at_sheet += (*v < 0.0 && project(&near, p).0 > ON_SURFACE) as usize;
+        } else if !near_sheet {
+            closed_part_changed += (b_flood[k].to_bits() != v.to_bits()) as usize;
+        }
+    }
+    eprintln!(
+        "extra_surface_broken: {at_sheet} material voxels at the sheet, \
+         {closed_part_changed} changed in the closed part"
+    );
+    assert_eq!(at_sheet, 0);
+    assert_eq!(closed_part_changed, 0);
+}
