@@ -13,6 +13,7 @@ mod pathing;
 mod removal;
 mod section;
 mod sharp;
+mod sign;
 mod slicing;
 mod validity;
 mod vdbcheck;
