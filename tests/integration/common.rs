@@ -154,3 +154,30 @@ pub fn binary_stl(triangles: &[[glam::Vec3; 3]]) -> Vec<u8> {
     stl_io::write_stl(&mut out, facets).unwrap();
     out
 }
+
+/// A closed axis-aligned box mesh from `lo` to `hi`, wound counter-clockwise seen from
+/// outside.
+pub fn cuboid(lo: glam::Vec3, hi: glam::Vec3) -> (Vec<glam::Vec3>, Vec<[u32; 3]>) {
+    let v: Vec<glam::Vec3> = (0..8)
+        .map(|i| {
+            glam::Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, t)
+}

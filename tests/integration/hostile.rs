@@ -287,21 +287,7 @@ fn writes_go_through_symlinks_and_into_missing_directories_fail() {
 
 /// A closed axis-aligned cube mesh: corner `lo`, edge `size`.
 fn cube(lo: glam::Vec3, size: f32) -> TriangleMesh {
-    let v: Vec<glam::Vec3> = (0..8)
-        .map(|i| lo + size * glam::Vec3::new((i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2) as f32))
-        .collect();
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let t = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
+    let (v, t) = crate::common::cuboid(lo, lo + glam::Vec3::splat(size));
     TriangleMesh::new(v, t).unwrap()
 }
 

@@ -8,6 +8,14 @@ use levelset_grid::{
     Axis, BuildSettings, Contour, CrossSection, DVec2, LevelSetGrid, TriangleMesh, Vec3,
 };
 
+/// Tracing options at level 0, with the default feature corners or without.
+fn zero_level(corners: bool) -> TraceOptions {
+    TraceOptions {
+        feature_angle_deg: corners.then_some(DEFAULT_FEATURE_ANGLE_DEG),
+        ..TraceOptions::at_level(0.0)
+    }
+}
+
 /// The prism over `poly` (counter-clockwise in (x, y), star-shaped about its vertex mean) from
 /// `z0` to `z1`, as a closed mesh wound counter-clockwise seen from outside.
 fn prism(poly: &[DVec2], z0: f64, z1: f64) -> TriangleMesh {
@@ -128,14 +136,7 @@ fn measure(
     while position < hi - margin {
         let near_edge = axis != Axis::Z && poly.iter().any(|p| (p[a] - position).abs() < margin);
         if let (false, Some(exact)) = (near_edge, exact_section(poly, z, axis, position)) {
-            let opts = TraceOptions {
-                feature_angle_deg: if corners {
-                    Some(DEFAULT_FEATURE_ANGLE_DEG)
-                } else {
-                    None
-                },
-                ..TraceOptions::at_level(0.0)
-            };
+            let opts = zero_level(corners);
             let rings: Vec<Contour> = CrossSection::new(grid, axis, position)
                 .unwrap()
                 .trace_with(&opts)
@@ -238,14 +239,7 @@ fn sphere_sections_keep_their_radius_with_corners_on() {
     let (h, r) = (0.2, 10.0);
     let g = LevelSetGrid::sphere(DVec3::ZERO, r, h, 3.0).unwrap();
     let mean = |corners: bool| {
-        let opts = TraceOptions {
-            feature_angle_deg: if corners {
-                Some(DEFAULT_FEATURE_ANGLE_DEG)
-            } else {
-                None
-            },
-            ..TraceOptions::at_level(0.0)
-        };
+        let opts = zero_level(corners);
         let (mut sum, mut n) = (0.0, 0usize);
         for i in -45..=45 {
             let z = f64::from(i) * h + if i % 2 == 0 { 0.0 } else { 0.5 * h };

@@ -13,7 +13,7 @@ use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use rayon::prelude::*;
 
-use crate::common::{load, models_dir, Model, MODELS};
+use crate::common::{cuboid, load, models_dir, Model, MODELS};
 
 const H: f64 = 0.2;
 
@@ -91,33 +91,6 @@ fn model(file: &str) -> Option<(TriangleMesh, &'static Model)> {
 
 fn build(mesh: &TriangleMesh, mode: SignMode) -> (LevelSetGrid, SignReport) {
     LevelSetGrid::from_mesh_with_report(mesh, &BuildSettings::new(H).sign(mode)).unwrap()
-}
-
-/// A closed axis-aligned box mesh from `lo` to `hi`, wound counter-clockwise seen from
-/// outside.
-fn cuboid(lo: Vec3, hi: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let v: Vec<Vec3> = (0..8)
-        .map(|i| {
-            Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        })
-        .collect();
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let t = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
-    (v, t)
 }
 
 /// Two boxes 4 mm wide facing each other across a slot `gap` wide centred on x = 0.
