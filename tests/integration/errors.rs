@@ -310,8 +310,9 @@ fn open_mesh_with_a_large_hole_has_no_interior() {
     let e = LevelSetGrid::from_mesh(&mesh, &flood).unwrap_err();
     assert!(matches!(e, Error::InvalidMesh { .. }), "{e:?}");
     assert!(e.to_string().contains("no interior"), "{e}");
-    // The winding number (the default for open meshes) keeps the bowl's bottom inside.
-    let g = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.5)).unwrap();
+    // Auto takes the winding number for an open mesh, which keeps the bowl's bottom inside.
+    let auto = BuildSettings::new(0.5).sign(SignMode::Auto);
+    let g = LevelSetGrid::from_mesh(&mesh, &auto).unwrap();
     assert!(g.is_inside(&[DVec3::new(0.0, 0.0, -8.0)]).unwrap()[0]);
 }
 
