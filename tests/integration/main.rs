@@ -16,6 +16,7 @@ mod removal;
 mod section;
 mod sharp;
 mod sign;
+mod sign_props;
 mod slicing;
 mod validity;
 mod vdbcheck;

@@ -22,7 +22,7 @@ const H: f64 = 0.2;
 const ON_SURFACE: f64 = 1e-3 * H;
 
 /// The active voxels of a grid and their values.
-fn band(grid: &LevelSetGrid) -> HashMap<IVec3, f32> {
+pub(crate) fn band(grid: &LevelSetGrid) -> HashMap<IVec3, f32> {
     let mut out = HashMap::new();
     grid.for_each_active_batch(256, |ijk, v| {
         out.extend(ijk.iter().copied().zip(v.iter().copied()))
