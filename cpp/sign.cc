@@ -119,6 +119,33 @@ public:
         return w;
     }
 
+    // The closest triangle to `nearest`'s point over the whole mesh: nodes nearest first,
+    // skipping those whose bounding box lies beyond the closest triangle found so far.
+    template <typename N> void find_nearest(N &nearest) const {
+        if (nodes_.empty()) return;
+        const Vec3d q = nearest.point();
+        const auto gap = [&](const Node &n) {
+            const Vec3d d = openvdb::math::maxComponent(
+                openvdb::math::maxComponent(n.lo - q, q - n.hi), Vec3d(0.0));
+            return d.lengthSqr();
+        };
+        uint32_t stack[128];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node &n = nodes_[stack[--top]];
+            if (gap(n) >= nearest.distance_sq()) continue;
+            if (n.count > 0) {
+                for (uint32_t i = n.first; i < n.first + n.count; ++i)
+                    nearest.consider(int32_t(order_[i]));
+            } else {
+                const bool left_first = gap(nodes_[n.left]) <= gap(nodes_[n.left + 1]);
+                stack[top++] = left_first ? n.left + 1 : n.left;
+                stack[top++] = left_first ? n.left : n.left + 1;
+            }
+        }
+    }
+
 private:
     static constexpr uint32_t LEAF_SIZE = 8;
     // Far-field accuracy: the dipole term's relative error is about (1/BETA)²; the
@@ -127,6 +154,7 @@ private:
 
     struct Node {
         Vec3d center, dipole;
+        Vec3d lo, hi;  // bounding box of the triangles
         double radius = 0.0;
         uint32_t left = 0;   // children at left, left + 1 (inner nodes)
         uint32_t first = 0;  // triangles order_[first, first + count) (leaves)
@@ -153,6 +181,7 @@ private:
             weighted += ar * centroid_[t];
         }
         Node n;
+        n.lo = lo, n.hi = hi;
         n.center = area > 0.0 ? weighted / area : 0.5 * (lo + hi);
         n.dipole = dipole;
         for (uint32_t i = first; i < last; ++i)
@@ -225,7 +254,68 @@ struct VoxelSide {
     double distance;  // to the closest point, world units
     bool inside;      // by the closest feature's pseudonormal
     bool uncertain;   // the feature's pseudonormal says nothing (open or non-manifold edge)
+    bool suspect;     // the closest triangle needs a search over the whole mesh
     uint32_t triangle;
+};
+
+const Coord FACE_STEPS[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
+                             Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
+
+// The closest of a few candidate triangles to a world point, and what its closest feature's
+// pseudonormal says of the point's side.
+class Nearest {
+public:
+    Nearest(const Triangles &tris, rust::Slice<const SignTriangle> features,
+            rust::Slice<const Point3> vertex_normals, const Vec3d &p)
+        : tris_(tris), features_(features), vertex_normals_(vertex_normals), p_(p) {}
+
+    void consider(int32_t c) {
+        if (c < 0 || size_t(c) >= tris_.count || c == t_) return;
+        Feature f;
+        int w = 0;
+        const Vec3d q = closest_on_triangle(p_, tris_.corner(c, 0), tris_.corner(c, 1),
+                                            tris_.corner(c, 2), f, w);
+        const double d = (p_ - q).lengthSqr();
+        if (d < best_) best_ = d, t_ = c, q_ = q, feature_ = f, which_ = w;
+    }
+
+    int32_t triangle() const { return t_; }
+    double distance() const { return std::sqrt(best_); }
+    double distance_sq() const { return best_; }
+    bool on_face() const { return feature_ == Feature::Face; }
+    const Vec3d &point() const { return p_; }
+
+    // (p - q) · pseudonormal: negative inside; `uncertain` where the feature is an open or
+    // non-manifold edge or vertex.
+    double side(bool &uncertain) const {
+        const size_t t = size_t(t_);
+        const Vec3d a = tris_.corner(t, 0), b = tris_.corner(t, 1), c = tris_.corner(t, 2);
+        const SignTriangle &st = features_[t];
+        Vec3d normal;
+        uncertain = false;
+        switch (feature_) {
+        case Feature::Face: normal = (b - a).cross(c - a); break;
+        case Feature::Edge:
+            normal = vec(st.edge_normals[which_]);
+            uncertain = st.uncertain_edges[which_];
+            break;
+        case Feature::Vertex:
+            normal = vec(vertex_normals_[tris_.idx[3 * t + which_]]);
+            uncertain = st.uncertain_vertices[which_];
+            break;
+        }
+        return (p_ - q_).dot(normal);
+    }
+
+private:
+    const Triangles &tris_;
+    rust::Slice<const SignTriangle> features_;
+    rust::Slice<const Point3> vertex_normals_;
+    Vec3d p_, q_{0.0};
+    double best_ = std::numeric_limits<double>::infinity();
+    int32_t t_ = -1;
+    Feature feature_ = Feature::Face;
+    int which_ = 0;
 };
 
 }  // namespace
@@ -271,8 +361,8 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             "OpenVDB's meshToVolume returned no closest-polygon indices for a non-empty grid");
 
     const bool winding = params.method == SignMethod::Winding;
-    std::unique_ptr<WindingTree> wtree;
-    if (winding) wtree = std::make_unique<WindingTree>(tris);
+    // The triangles' hierarchy: closest triangles (exact and repair), winding numbers.
+    const WindingTree mesh_tree(tris);
     const float background = tree.background();
     // Centres this near the surface are on it within OpenVDB's f32 index arithmetic: either
     // sign is right, and the plain build's stands.
@@ -282,10 +372,12 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
 
     std::atomic<uint64_t> band{0}, unindexed{0}, corrected{0}, to_inside{0}, evaluations{0},
         ambiguous_count{0};
+    tbb::enumerable_thread_specific<std::vector<Coord>> corrected_at;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t> &r) {
         openvdb::Int32Grid::ConstAccessor index = index_grid.getConstAccessor();
         std::vector<VoxelSide> sides;
         uint64_t n_band = 0, n_unindexed = 0, n_corrected = 0, n_inside = 0, n_eval = 0, n_amb = 0;
+        std::vector<Coord> &fixed = corrected_at.local();
         for (size_t li = r.begin(); li < r.end(); ++li) {
             auto &leaf = *leaves[li];
             sides.clear();
@@ -296,58 +388,51 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 // meshToVolume's closest polygon of a voxel is exact only near the surface;
                 // beyond, it is carried over from a neighbour. The nearest of the voxel's and
                 // its six neighbours' polygons is the closest one.
-                int32_t t = -1;
-                double best = std::numeric_limits<double>::infinity();
-                Vec3d q(0.0);
-                Feature f = Feature::Face;
-                int which = 0;
-                static const Coord steps[7] = {Coord(0, 0, 0),  Coord(1, 0, 0), Coord(-1, 0, 0),
-                                               Coord(0, 1, 0),  Coord(0, -1, 0), Coord(0, 0, 1),
-                                               Coord(0, 0, -1)};
-                for (const Coord &step : steps) {
-                    int32_t c = 0;
-                    if (!index.probeValue(ijk + step, c) && step != Coord(0, 0, 0)) continue;
-                    if (c < 0 || size_t(c) >= tris.count || c == t) continue;
-                    Feature cf;
-                    int cw = 0;
-                    const Vec3d cq = closest_on_triangle(p, tris.corner(c, 0), tris.corner(c, 1),
-                                                         tris.corner(c, 2), cf, cw);
-                    const double d = (p - cq).lengthSqr();
-                    if (d < best) best = d, t = c, q = cq, f = cf, which = cw;
-                }
+                Nearest nearest(tris, features, vertex_normals, p);
+                int32_t c = 0;
+                index.probeValue(ijk, c);  // the voxel's own polygon, active or not
+                nearest.consider(c);
+                for (const Coord &step : FACE_STEPS)
+                    if (index.probeValue(ijk + step, c)) nearest.consider(c);
+                const int32_t t = nearest.triangle();
                 if (t < 0) {
                     ++n_unindexed;
                     continue;
                 }
-                const Vec3d a = tris.corner(t, 0), b = tris.corner(t, 1), c = tris.corner(t, 2);
-                const SignTriangle &st = features[size_t(t)];
-                Vec3d normal;
                 bool uncertain = false;
-                switch (f) {
-                case Feature::Face: normal = (b - a).cross(c - a); break;
-                case Feature::Edge:
-                    normal = vec(st.edge_normals[which]);
-                    uncertain = st.uncertain_edges[which];
-                    break;
-                case Feature::Vertex:
-                    normal = vec(vertex_normals[tris.idx[3 * size_t(t) + which]]);
-                    uncertain = st.uncertain_vertices[which];
-                    break;
-                }
-                const double dist = (p - q).length();
-                const double side = (p - q).dot(normal);
+                const double dist = nearest.distance();
+                const double side = nearest.side(uncertain);
                 // On the surface, or a degenerate feature: the plain build's sign stands.
                 if (dist <= on_surface || side == 0.0 || !std::isfinite(side)) continue;
-                sides.push_back({it.pos(), dist, side < 0.0, uncertain, uint32_t(t)});
+                // Seen at an edge or corner from near the surface, a neighbour's triangle is
+                // often a facet beside the closest one, and its pseudonormal can be wrong.
+                const bool suspect = !nearest.on_face() && dist < h;
+                sides.push_back({it.pos(), dist, side < 0.0, uncertain, suspect, uint32_t(t)});
             }
             // Decisions: inside or not, per voxel.
             std::array<bool, 512> decide_inside{};
             std::array<bool, 512> decided{};
             if (!winding) {
-                for (const VoxelSide &s : sides) decide_inside[s.offset] = s.inside, decided[s.offset] = true;
+                // Where the pseudonormal overturns the flood fill, or its triangle is suspect,
+                // the closest triangle is looked up over the whole mesh: meshToVolume's guess
+                // from the neighbours can be a neighbouring facet of the wall in a narrow gap.
+                for (VoxelSide &s : sides) {
+                    const bool flood_inside = leaf.getValue(s.offset) < 0.0f;
+                    bool inside = s.inside;
+                    if (inside != flood_inside || s.suspect) {
+                        const Vec3d p = xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset));
+                        Nearest exact(tris, features, vertex_normals, p);
+                        mesh_tree.find_nearest(exact);
+                        bool uncertain = false;
+                        const double side = exact.side(uncertain);
+                        s.distance = exact.distance();
+                        if (side != 0.0 && std::isfinite(side)) inside = side < 0.0;
+                    }
+                    decide_inside[s.offset] = inside, decided[s.offset] = true;
+                }
             } else {
                 const auto per_voxel = [&](const VoxelSide &s) {
-                    const double w = (*wtree)(xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset)));
+                    const double w = mesh_tree(xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset)));
                     ++n_eval;
                     n_amb += ambiguous(w);
                     decide_inside[s.offset] = w > threshold;
@@ -373,9 +458,9 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     }
                     double wn = 0.0, wf = 0.0;
                     if (!mixed) {
-                        wn = (*wtree)(xform->indexToWorld(leaf.offsetToGlobalCoord(near->offset)));
+                        wn = mesh_tree(xform->indexToWorld(leaf.offsetToGlobalCoord(near->offset)));
                         wf = near == far ? wn
-                                         : (*wtree)(xform->indexToWorld(
+                                         : mesh_tree(xform->indexToWorld(
                                                leaf.offsetToGlobalCoord(far->offset)));
                         n_eval += near == far ? 1 : 2;
                         mixed = (wn > threshold) != (wf > threshold);
@@ -398,6 +483,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 if ((v < 0.0f) == inside) continue;
                 const float mag = std::min(float(s.distance), background);
                 leaf.setValueOnly(s.offset, inside ? -mag : mag);
+                fixed.push_back(leaf.offsetToGlobalCoord(s.offset));
                 ++n_corrected;
                 n_inside += inside;
             }
@@ -405,14 +491,67 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
         band += n_band, unindexed += n_unindexed, corrected += n_corrected, to_inside += n_inside;
         evaluations += n_eval, ambiguous_count += n_amb;
     });
-    stats.band_voxels = band;
+
+    // Band repair. meshToVolume's self-intersection cleanup drops the band voxels that its
+    // flood fill calls interior and that touch no exterior voxel: in a filled gap, voxels a
+    // fraction of a voxel from the walls are left inactive, and the signed flood fill below
+    // would carry the gap's corrected sign through those holes into the material. From the
+    // corrected voxels on, every inactive face neighbour nearer the mesh than the band width
+    // is made active with its distance and sign, and the search goes on from it.
+    std::vector<Coord> queue;
+    for (const auto &v : corrected_at) queue.insert(queue.end(), v.begin(), v.end());
+    uint64_t restored = 0;
+    {
+        FloatGrid::Accessor acc = grid->getAccessor();
+        openvdb::Int32Grid::Accessor index = index_grid.getAccessor();
+        const double widest = std::max(params.exterior_width, params.interior_width) * h;
+        for (size_t head = 0; head < queue.size(); ++head) {
+            for (const Coord &step : FACE_STEPS) {
+                const Coord ijk = queue[head] + step;
+                if (acc.isValueOn(ijk)) continue;
+                const Vec3d p = xform->indexToWorld(ijk);
+                // The closest of the neighbours' triangles, as meshToVolume widens its band;
+                // over the whole mesh where its side overturns the flood fill.
+                Nearest nearest(tris, features, vertex_normals, p);
+                int32_t c = 0;
+                for (const Coord &near : FACE_STEPS)
+                    if (index.probeValue(ijk + near, c)) nearest.consider(c);
+                if (nearest.triangle() < 0) continue;
+                bool uncertain = false;
+                double side = nearest.side(uncertain);
+                const bool flood_inside = acc.getValue(ijk) < 0.0f;
+                if ((side < 0.0) != flood_inside || (!nearest.on_face() && nearest.distance() < h)) {
+                    mesh_tree.find_nearest(nearest);
+                    side = nearest.side(uncertain);
+                }
+                const double dist = nearest.distance();
+                if (dist >= widest || dist <= on_surface || side == 0.0 || !std::isfinite(side))
+                    continue;
+                bool inside = side < 0.0;
+                if (winding) {
+                    const double w = mesh_tree(p);
+                    ++stats.winding_evaluations;
+                    stats.ambiguous_voxels += ambiguous(w);
+                    inside = w > threshold;
+                }
+                if (dist >= (inside ? params.interior_width : params.exterior_width) * h) continue;
+                const float mag = std::min(float(dist), background);
+                acc.setValueOn(ijk, inside ? -mag : mag);
+                index.setValueOn(ijk, nearest.triangle());
+                ++restored;
+                queue.push_back(ijk);
+            }
+        }
+    }
+    stats.band_voxels = band + restored;
     stats.unindexed_voxels = unindexed;
     stats.corrected_voxels = corrected;
     stats.to_inside = to_inside;
-    stats.winding_evaluations = evaluations;
-    stats.ambiguous_voxels = ambiguous_count;
+    stats.restored_voxels = restored;
+    stats.winding_evaluations += evaluations;
+    stats.ambiguous_voxels += ambiguous_count;
     // The inactive voxels and tiles take the sign of the corrected band around them.
-    if (stats.corrected_voxels > 0) openvdb::tools::signedFloodFill(tree);
+    if (stats.corrected_voxels > 0 || restored > 0) openvdb::tools::signedFloodFill(tree);
     return wrap(grid);
 }
 

@@ -258,6 +258,8 @@ mod bridge {
         winding_evaluations: u64,
         /// Voxels decided by a winding number between 0.25 and 0.75.
         ambiguous_voxels: u64,
+        /// Inactive voxels made band voxels again next to corrected ones (in `band_voxels`).
+        restored_voxels: u64,
     }
 
     extern "Rust" {

@@ -36,7 +36,7 @@ pub struct BuildSettings {
     pub interior_width: f64,
     /// Refuse to build when the estimated memory exceeds this many bytes.
     pub memory_limit: u64,
-    /// How the band's signs are decided (default [`SignMode::Flood`]).
+    /// How the band's signs are decided (default [`SignMode::Auto`]).
     pub sign: SignMode,
     /// Progress reports and cancellation of the build (a run-time hook: not in the serde form).
     #[cfg_attr(feature = "serde", serde(skip))]
@@ -51,7 +51,7 @@ impl BuildSettings {
             exterior_width: DEFAULT_HALF_WIDTH,
             interior_width: DEFAULT_HALF_WIDTH,
             memory_limit: DEFAULT_MEMORY_LIMIT,
-            sign: SignMode::Flood,
+            sign: SignMode::Auto,
             progress: Progress::default(),
         }
     }

@@ -29,20 +29,20 @@ pub const WINDING_THRESHOLD: f64 = 0.75;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum SignMode {
-    /// [`Exact`](Self::Exact) for a closed, consistently oriented mesh, else
-    /// [`Winding`](Self::Winding); the [`SignReport`] says which. Recommended for meshes
-    /// that may be open or have narrow gaps; not yet the default (see [`Flood`](Self::Flood)).
+    /// The default: [`Exact`](Self::Exact) for a closed, consistently oriented mesh, else
+    /// [`Winding`](Self::Winding); the [`SignReport`] says which.
+    #[default]
     Auto,
     /// OpenVDB's own flood fill from the exterior, bit for bit `tools::meshToLevelSet`: fills
-    /// gaps narrower than about three voxels, and loses the interior of open meshes. The
-    /// default for now: on one closed model (tolerance_test) the grid that `Exact` builds
-    /// still gives different rings through the sparse and the dense section routes on one
-    /// plane, which is being investigated.
-    #[default]
+    /// gaps narrower than about three voxels, and loses the interior of open meshes.
     Flood,
     /// Each band voxel by the angle-weighted pseudonormal of the closest feature of its
-    /// closest triangle: every gap that holds a voxel centre stays open. Needs a closed,
-    /// consistently oriented mesh (every edge shared by two triangles in opposite directions).
+    /// closest triangle: every gap that holds a voxel centre stays open. Where that overturns
+    /// the flood fill, the closest triangle is searched over the whole mesh, and the band
+    /// voxels OpenVDB dropped there are restored ([`SignReport::restored_voxels`]). Needs a
+    /// closed, consistently oriented mesh (every edge shared by two triangles in opposite
+    /// directions) whose shells do not overlap: inside an overlap the closest feature belongs
+    /// to the other shell and says outside (use [`Winding`](Self::Winding) there).
     Exact,
     /// The generalized winding number w (inside where w > [`WINDING_THRESHOLD`]), evaluated
     /// once per leaf, closest triangle and side where that decides, and per voxel where not:
@@ -123,6 +123,12 @@ pub struct SignReport {
     pub corrected_to_outside: u64,
     /// Band voxels that kept the flood fill's sign for want of a closest triangle.
     pub unindexed_voxels: u64,
+    /// Voxels nearer the mesh than the band width that OpenVDB had left out of the band
+    /// (its cleanup of self-intersections drops the band inside what its flood fill calls
+    /// interior: in filled gaps), made band voxels again with their distance and sign next
+    /// to corrected voxels. Counted in `band_voxels`, not in the corrections.
+    pub restored_voxels: u64,
+
     /// Winding numbers evaluated (0 unless the winding number was used).
     pub winding_evaluations: u64,
     /// Band voxels decided by a winding number between 0.25 and 0.75: inside or outside is
@@ -140,6 +146,7 @@ impl SignReport {
         self.unindexed_voxels = stats.unindexed_voxels;
         self.winding_evaluations = stats.winding_evaluations;
         self.ambiguous_voxels = stats.ambiguous_voxels;
+        self.restored_voxels = stats.restored_voxels;
     }
 
     /// Band voxels whose sign was corrected, both ways.
@@ -178,6 +185,13 @@ impl fmt::Display for SignReport {
             self.corrected_to_inside,
             self.corrected_to_outside
         )?;
+        if self.restored_voxels > 0 {
+            writeln!(
+                f,
+                "restored:      {} band voxels OpenVDB had dropped beside the corrections",
+                self.restored_voxels
+            )?;
+        }
         if self.used == SignMode::Winding {
             writeln!(
                 f,

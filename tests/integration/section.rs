@@ -95,10 +95,10 @@ fn sparse_and_dense_routes_agree_on_real_models() {
         return;
     };
     for m in crate::common::MODELS.iter().filter(|m| m.watertight) {
-        // OpenVDB's own signs: the routes are compared on the grids they were written for.
+        // The default (exact) signs: tolerance_test's open gaps cut the interior's tiles.
         let g = levelset_grid::LevelSetGrid::from_mesh(
             &crate::common::load(&dir, m),
-            &levelset_grid::BuildSettings::new(0.2).sign(levelset_grid::SignMode::Flood),
+            &levelset_grid::BuildSettings::new(0.2),
         )
         .unwrap();
         let b = g.index_bbox().unwrap().unwrap();

@@ -118,8 +118,8 @@ fn flood_is_the_plain_build_bit_for_bit() {
 }
 
 #[test]
-fn flood_is_the_default_and_auto_picks_by_the_mesh() {
-    assert_eq!(BuildSettings::new(H).sign, SignMode::Flood);
+fn auto_is_the_default_and_picks_by_the_mesh() {
+    assert_eq!(BuildSettings::new(H).sign, SignMode::Auto);
     let closed = slotted(0.3);
     let (_, report) = build(&closed, SignMode::Auto);
     assert_eq!(report.used, SignMode::Exact);
@@ -165,7 +165,9 @@ fn exact_keeps_a_slot_narrower_than_the_band_open() {
 }
 
 /// Closed models: Auto (exact) differs from the flood fill only where the flood fill's sign
-/// is wrong, and agrees with parry's exact test at every band voxel off the surface.
+/// is wrong, and in the band voxels it restored (OpenVDB's self-intersection cleanup drops
+/// them in filled gaps: their flood value is ±background, not a distance), which carry their
+/// exact distance; it agrees with parry's exact test at every band voxel off the surface.
 #[test]
 fn closed_models_change_only_where_the_flood_fill_was_wrong() {
     let Some(dir) = models_dir() else {
@@ -178,10 +180,39 @@ fn closed_models_change_only_where_the_flood_fill_was_wrong() {
         let (ours, report) = build(&mesh, SignMode::Auto);
         assert_eq!(report.used, SignMode::Exact, "{}", m.file);
         let (b_flood, b_ours) = (band(&flood), band(&ours));
-        assert_eq!(b_flood.len(), b_ours.len(), "{}", m.file);
+        assert!(b_flood.keys().all(|k| b_ours.contains_key(k)), "{}", m.file);
+        let restored: Vec<(IVec3, f32)> = b_ours
+            .iter()
+            .filter(|(k, _)| !b_flood.contains_key(k))
+            .map(|(k, v)| (*k, *v))
+            .collect();
+        assert_eq!(restored.len() as u64, report.restored_voxels, "{}", m.file);
+        // Restored voxels take the sign of the closest feature and, like meshToVolume's own
+        // widening of its band, the distance to the nearest of their neighbours' triangles.
+        let judged_restored: Vec<(bool, f64)> = restored
+            .par_iter()
+            .map(|(k, v)| {
+                let (d, inside) = project(&truth, k.as_dvec3() * H);
+                (
+                    d > ON_SURFACE && inside != (*v < 0.0),
+                    f64::from(v.abs()) - d,
+                )
+            })
+            .collect();
+        let misplaced = judged_restored.iter().filter(|r| r.0).count();
+        let (mut errors, n) = (
+            judged_restored.iter().map(|r| r.1).collect::<Vec<f64>>(),
+            judged_restored.len(),
+        );
+        errors.sort_by(f64::total_cmp);
+        let (median, worst) = if n == 0 {
+            (0.0, 0.0)
+        } else {
+            (errors[n / 2], errors[0].abs().max(errors[n - 1].abs()))
+        };
         let changed: Vec<(IVec3, f32)> = b_ours
             .iter()
-            .filter(|(k, v)| b_flood[k].to_bits() != v.to_bits())
+            .filter(|(k, v)| b_flood.get(k).is_some_and(|f| f.to_bits() != v.to_bits()))
             .map(|(k, v)| (*k, *v))
             .collect();
         let wrongly_changed = changed
@@ -199,20 +230,25 @@ fn closed_models_change_only_where_the_flood_fill_was_wrong() {
         });
         let wrong = sample.iter().filter(|(_, v, t)| (*v < 0.0) != *t).count();
         eprintln!(
-            "{}: {} changed ({} to outside), {wrongly_changed} not corrections; {wrong} of {} \
-             sampled voxels wrong",
+            "{}: {} changed ({} to outside), {wrongly_changed} not corrections; {} restored, \
+             {misplaced} of them of the wrong sign, distance error median {median:.2e} max \
+             {worst:.2e}; {wrong} of {} sampled voxels wrong",
             m.file,
             changed.len(),
             report.corrected_to_outside,
+            restored.len(),
             sample.len()
         );
         assert_eq!(wrongly_changed, 0, "{}", m.file);
+        assert_eq!(misplaced, 0, "{}", m.file);
+        // A neighbour's triangle that is not the closest overestimates; off by under half a
+        // voxel, a voxel or more from the surface, it moves no contour.
+        assert!(worst <= 0.5 * H, "{}: {worst}", m.file);
         assert!(wrong as f64 <= 1e-4 * sample.len() as f64, "{}", m.file);
     }
 }
 
-/// tolerance_test: the flood fill fills the pin gaps; the exact sign leaves a few centres
-/// filled, every one within 0.05 voxel of a wall.
+/// tolerance_test: the flood fill fills the pin gaps; the exact sign leaves none filled.
 #[test]
 fn tolerance_test_gaps_stay_open() {
     let Some((mesh, _)) = model("tolerance_test.stl") else {
@@ -237,11 +273,7 @@ fn tolerance_test_gaps_stay_open() {
         if expect_filled {
             assert!(filled.len() > 10_000, "{mode}: {}", filled.len());
         } else {
-            assert!(filled.len() <= 20, "{mode}: {filled:?}");
-            assert!(
-                filled.iter().all(|(d, _)| *d < 0.05 * H),
-                "{mode}: {filled:?}"
-            );
+            assert!(filled.is_empty(), "{mode}: {filled:?}");
         }
     }
 }
@@ -332,7 +364,8 @@ fn extra_surface_broken_makes_no_material_of_its_stray_sheet() {
             // Centres on the sheet itself are neither inside nor out.
             at_sheet += (*v < 0.0 && project(&near, p).0 > ON_SURFACE) as usize;
         } else if !near_sheet {
-            closed_part_changed += (b_flood[k].to_bits() != v.to_bits()) as usize;
+            closed_part_changed +=
+                b_flood.get(k).is_none_or(|f| f.to_bits() != v.to_bits()) as usize;
         }
     }
     eprintln!(

@@ -6,6 +6,7 @@
 //! scene does, and every voxel beyond the band too, and may change the flood fill's band only
 //! where its sign was wrong; Flood must stay OpenVDB's plain build.
 
+use std::collections::HashMap;
 use std::f64::consts::TAU;
 use std::fmt;
 
@@ -482,10 +483,21 @@ fn judge(
     let on_surface = 1e-3 * h;
     let truth = Truth::new(scene);
     let (b_flood, b_grid) = (band(flood), band(grid));
+    // The band may grow (voxels OpenVDB dropped beside filled slots, restored), never shrink.
     prop_assert!(
-        b_flood.len() == b_grid.len() && b_grid.keys().all(|k| b_flood.contains_key(k)),
-        "{what} changed the band's voxels\n{scene:?}"
+        b_flood.keys().all(|k| b_grid.contains_key(k)),
+        "{what} dropped band voxels\n{scene:?}"
     );
+    let restored: Vec<IVec3> = b_grid
+        .keys()
+        .filter(|k| !b_flood.contains_key(k))
+        .copied()
+        .collect();
+    let restored_from: HashMap<IVec3, f32> = restored
+        .iter()
+        .copied()
+        .zip(flood.values_at(&restored).unwrap())
+        .collect();
     let mut voxels: Vec<Offender> = b_grid
         .iter()
         .map(|(ijk, value)| {
@@ -494,7 +506,10 @@ fn judge(
             Offender {
                 ijk: *ijk,
                 value: *value,
-                flood: b_flood[ijk],
+                flood: b_flood
+                    .get(ijk)
+                    .copied()
+                    .unwrap_or_else(|| restored_from[ijk]),
                 inside: truth.inside(p),
                 distance,
                 nearest,
@@ -512,8 +527,21 @@ fn judge(
         scene,
         &wrong,
     )?;
+    // Restored voxels carry the exact distance to the mesh.
+    let misplaced: Vec<Offender> = voxels
+        .iter()
+        .filter(|o| !b_flood.contains_key(&o.ijk))
+        .filter(|o| (f64::from(o.value.abs()) - o.distance).abs() > 1e-3 * h)
+        .copied()
+        .collect();
+    offenders(
+        &format!("{what}: restored band voxels off the exact distance"),
+        scene,
+        &misplaced,
+    )?;
     let not_corrections: Vec<Offender> = voxels
         .into_iter()
+        .filter(|o| b_flood.contains_key(&o.ijk))
         .filter(|o| o.value.to_bits() != o.flood.to_bits())
         .filter(|o| {
             o.distance <= on_surface || (o.value < 0.0) != o.inside || (o.flood < 0.0) == o.inside

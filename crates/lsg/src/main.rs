@@ -123,10 +123,10 @@ struct BuildArgs {
     /// The grid to read from a .vdb file (default: the first float level set).
     #[arg(long, value_name = "NAME")]
     grid: Option<String>,
-    /// How a mesh's inside is decided: flood (OpenVDB's own, the default), auto (exact for
-    /// closed meshes, winding otherwise: use it for open meshes and narrow gaps), exact
-    /// (closed meshes only) or winding.
-    #[arg(long, value_name = "MODE", default_value = "flood", value_parser = parse_sign)]
+    /// How a mesh's inside is decided: auto (the default: exact for closed meshes, winding
+    /// otherwise), flood (OpenVDB's own: fills narrow gaps, loses open meshes' interior),
+    /// exact (closed meshes only) or winding.
+    #[arg(long, value_name = "MODE", default_value = "auto", value_parser = parse_sign)]
     sign: SignMode,
 }
 
@@ -512,6 +512,15 @@ fn sign_rows(r: &SignReport) -> Vec<(&'static str, String)> {
             ),
         ),
     ];
+    if r.restored_voxels > 0 {
+        rows.push((
+            "sign restored",
+            format!(
+                "{} band voxels OpenVDB had dropped beside the corrections",
+                r.restored_voxels
+            ),
+        ));
+    }
     if r.used == SignMode::Winding {
         rows.push((
             "ambiguous",
