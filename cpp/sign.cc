@@ -500,58 +500,103 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     // is made active with its distance and sign, and the search goes on from it.
     std::vector<Coord> queue;
     for (const auto &v : corrected_at) queue.insert(queue.end(), v.begin(), v.end());
+    // The cleanup also drops whole surfaces its flood fill calls interior: the walls of a
+    // closed cavity (outside beyond them), or a shell inside another one (inside on both
+    // sides). A triangle whose centre has no band is probed a step off its outer side: |w|
+    // < 1/2 there is a cavity, whose band is restored from that triangle on; else it is
+    // buried in material and only counted.
+    std::vector<std::pair<Coord, int32_t>> seeds;
+    uint64_t buried = 0;
+    if (!winding) {
+        tbb::enumerable_thread_specific<std::vector<std::pair<Coord, int32_t>>> seeds_at;
+        std::atomic<uint64_t> buried_count{0};
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, tris.count), [&](const tbb::blocked_range<size_t> &r) {
+            FloatGrid::ConstAccessor acc = grid->getConstAccessor();
+            for (size_t t = r.begin(); t < r.end(); ++t) {
+                const Vec3d a = tris.corner(t, 0), b = tris.corner(t, 1), c = tris.corner(t, 2);
+                const Vec3d centre = (a + b + c) / 3.0;
+                const Coord ijk = xform->worldToIndexNodeCentered(centre);
+                if (acc.isValueOn(ijk)) continue;
+                Vec3d normal = (b - a).cross(c - a);
+                if (!(normal.lengthSqr() > 0.0)) continue;
+                normal.normalize();
+                if (std::abs(mesh_tree(centre + 1e-3 * h * normal)) < 0.5)
+                    seeds_at.local().emplace_back(ijk, int32_t(t));
+                else
+                    ++buried_count;
+            }
+        });
+        for (const auto &v : seeds_at) seeds.insert(seeds.end(), v.begin(), v.end());
+        buried = buried_count;
+    }
     uint64_t restored = 0;
     {
         FloatGrid::Accessor acc = grid->getAccessor();
         openvdb::Int32Grid::Accessor index = index_grid.getAccessor();
         const double widest = std::max(params.exterior_width, params.interior_width) * h;
-        for (size_t head = 0; head < queue.size(); ++head) {
-            for (const Coord &step : FACE_STEPS) {
-                const Coord ijk = queue[head] + step;
-                if (acc.isValueOn(ijk)) continue;
-                const Vec3d p = xform->indexToWorld(ijk);
-                // The closest of the neighbours' triangles, as meshToVolume widens its band;
-                // over the whole mesh where its side overturns the flood fill.
-                Nearest nearest(tris, features, vertex_normals, p);
-                int32_t c = 0;
-                for (const Coord &near : FACE_STEPS)
-                    if (index.probeValue(ijk + near, c)) nearest.consider(c);
-                if (nearest.triangle() < 0) continue;
-                bool uncertain = false;
-                double side = nearest.side(uncertain);
-                const bool flood_inside = acc.getValue(ijk) < 0.0f;
-                if ((side < 0.0) != flood_inside || (!nearest.on_face() && nearest.distance() < h)) {
-                    mesh_tree.find_nearest(nearest);
-                    side = nearest.side(uncertain);
-                }
-                const double dist = nearest.distance();
-                if (dist >= widest || dist <= on_surface || side == 0.0 || !std::isfinite(side))
-                    continue;
-                bool inside = side < 0.0;
-                if (winding) {
-                    const double w = mesh_tree(p);
-                    ++stats.winding_evaluations;
-                    stats.ambiguous_voxels += ambiguous(w);
-                    inside = w > threshold;
-                }
-                if (dist >= (inside ? params.interior_width : params.exterior_width) * h) continue;
-                const float mag = std::min(float(dist), background);
-                acc.setValueOn(ijk, inside ? -mag : mag);
-                index.setValueOn(ijk, nearest.triangle());
-                ++restored;
-                queue.push_back(ijk);
+        // Makes the inactive voxel ijk a band voxel when it lies within the band width.
+        const auto restore = [&](const Coord &ijk, int32_t hint) {
+            if (acc.isValueOn(ijk)) return;
+            const Vec3d p = xform->indexToWorld(ijk);
+            // The closest of the neighbours' triangles, as meshToVolume widens its band;
+            // over the whole mesh where its side overturns the flood fill.
+            Nearest nearest(tris, features, vertex_normals, p);
+            nearest.consider(hint);
+            int32_t c = 0;
+            for (const Coord &near : FACE_STEPS)
+                if (index.probeValue(ijk + near, c)) nearest.consider(c);
+            if (nearest.triangle() < 0) return;
+            bool uncertain = false;
+            double side = nearest.side(uncertain);
+            const bool flood_inside = acc.getValue(ijk) < 0.0f;
+            // A seed's triangle alone is no closest triangle: over the whole mesh too.
+            if (hint >= 0 || (side < 0.0) != flood_inside ||
+                (!nearest.on_face() && nearest.distance() < h)) {
+                mesh_tree.find_nearest(nearest);
+                side = nearest.side(uncertain);
             }
+            const double dist = nearest.distance();
+            if (dist >= widest || side == 0.0 || !std::isfinite(side)) return;
+            // On the surface either sign is right: the flood fill's stands, with the distance.
+            const bool on_it = dist <= on_surface;
+            bool inside = on_it ? flood_inside : side < 0.0;
+            if (winding && !on_it) {
+                const double w = mesh_tree(p);
+                ++stats.winding_evaluations;
+                stats.ambiguous_voxels += ambiguous(w);
+                inside = w > threshold;
+            }
+            if (dist >= (inside ? params.interior_width : params.exterior_width) * h) return;
+            const float mag = std::min(float(dist), background);
+            acc.setValueOn(ijk, inside ? -mag : mag);
+            index.setValueOn(ijk, nearest.triangle());
+            ++restored;
+            queue.push_back(ijk);
+        };
+        const auto grow = [&](size_t head) {
+            for (; head < queue.size(); ++head)
+                for (const Coord &step : FACE_STEPS) restore(queue[head] + step, -1);
+        };
+        grow(0);
+        // The cavities last: the gaps' walls, restored above, are no seeds. A seed on the
+        // surface (within f32 rounding) is restored, and its neighbours start.
+        const size_t from = queue.size();
+        for (const auto &[ijk, t] : seeds) {
+            restore(ijk, t);
+            for (const Coord &step : FACE_STEPS) restore(ijk + step, t);
         }
+        grow(from);
     }
     stats.band_voxels = band + restored;
     stats.unindexed_voxels = unindexed;
     stats.corrected_voxels = corrected;
     stats.to_inside = to_inside;
     stats.restored_voxels = restored;
+    stats.buried_triangles = buried;
     stats.winding_evaluations += evaluations;
     stats.ambiguous_voxels += ambiguous_count;
     // The inactive voxels and tiles take the sign of the corrected band around them.
-    if (stats.corrected_voxels > 0 || restored > 0) openvdb::tools::signedFloodFill(tree);
+    if (corrected > 0 || restored > 0) openvdb::tools::signedFloodFill(tree);
     return wrap(grid);
 }
 

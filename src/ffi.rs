@@ -260,6 +260,9 @@ mod bridge {
         ambiguous_voxels: u64,
         /// Inactive voxels made band voxels again next to corrected ones (in `band_voxels`).
         restored_voxels: u64,
+        /// Triangles OpenVDB left without band whose outer side lies inside the mesh too
+        /// (overlapping or self-intersecting parts; exact signs only).
+        buried_triangles: u64,
     }
 
     extern "Rust" {

@@ -8,11 +8,11 @@
 //! generalized winding number (open and broken meshes), and the interior is then made
 //! consistent with the band by a signed flood fill.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 
 use crate::ffi::{
     NativeGrid, Point3, ProgressSink, SignMethod, SignParams, SignStats, SignTriangle,
@@ -29,8 +29,9 @@ pub const WINDING_THRESHOLD: f64 = 0.75;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum SignMode {
-    /// The default: [`Exact`](Self::Exact) for a closed, consistently oriented mesh, else
-    /// [`Winding`](Self::Winding); the [`SignReport`] says which.
+    /// The default: [`Exact`](Self::Exact) for a closed, consistently oriented mesh whose
+    /// shells do not overlap, else [`Winding`](Self::Winding); the [`SignReport`] says which
+    /// and why.
     #[default]
     Auto,
     /// OpenVDB's own flood fill from the exterior, bit for bit `tools::meshToLevelSet`: fills
@@ -46,7 +47,7 @@ pub enum SignMode {
     Exact,
     /// The generalized winding number w (inside where w > [`WINDING_THRESHOLD`]), evaluated
     /// once per leaf, closest triangle and side where that decides, and per voxel where not:
-    /// for open, non-manifold and self-intersecting meshes.
+    /// for open, non-manifold and self-intersecting meshes, and overlapping shells.
     Winding,
 }
 
@@ -125,8 +126,9 @@ pub struct SignReport {
     pub unindexed_voxels: u64,
     /// Voxels nearer the mesh than the band width that OpenVDB had left out of the band
     /// (its cleanup of self-intersections drops the band inside what its flood fill calls
-    /// interior: in filled gaps), made band voxels again with their distance and sign next
-    /// to corrected voxels. Counted in `band_voxels`, not in the corrections.
+    /// interior: in filled gaps, and the whole walls of closed cavities), made band voxels
+    /// again with their distance and sign next to corrected voxels and from the triangles
+    /// left without band. Counted in `band_voxels`, not in the corrections.
     pub restored_voxels: u64,
 
     /// Winding numbers evaluated (0 unless the winding number was used).
@@ -134,6 +136,13 @@ pub struct SignReport {
     /// Band voxels decided by a winding number between 0.25 and 0.75: inside or outside is
     /// ambiguous there (beside open sheets, across holes).
     pub ambiguous_voxels: u64,
+    /// Whether shells of a closed mesh overlap or nest with the same orientation (a solid
+    /// inside another, meant as their union): [`SignMode::Auto`] then takes the winding number.
+    pub overlapping_shells: bool,
+    /// Triangles of a closed mesh that OpenVDB left without band and whose outer side lies
+    /// inside the mesh too (a self-intersecting fold, or an overlap of shells the build did
+    /// not probe): the exact sign is wrong near them (0 unless the exact sign was used).
+    pub buried_triangles: u64,
     /// Readable warnings: where material may be missing or the sign is in doubt.
     pub warnings: Vec<String>,
 }
@@ -147,6 +156,7 @@ impl SignReport {
         self.winding_evaluations = stats.winding_evaluations;
         self.ambiguous_voxels = stats.ambiguous_voxels;
         self.restored_voxels = stats.restored_voxels;
+        self.buried_triangles = stats.buried_triangles;
     }
 
     /// Band voxels whose sign was corrected, both ways.
@@ -171,10 +181,10 @@ impl fmt::Display for SignReport {
             t.misoriented_edges,
             t.shells
         )?;
-        let picked = if self.requested == SignMode::Auto {
-            " (picked by auto)"
-        } else {
-            ""
+        let picked = match (self.requested, self.overlapping_shells) {
+            (SignMode::Auto, true) => " (picked by auto: closed, but its shells overlap)",
+            (SignMode::Auto, false) => " (picked by auto)",
+            _ => "",
         };
         writeln!(f, "sign:          {}{picked}", self.used)?;
         writeln!(
@@ -188,7 +198,7 @@ impl fmt::Display for SignReport {
         if self.restored_voxels > 0 {
             writeln!(
                 f,
-                "restored:      {} band voxels OpenVDB had dropped beside the corrections",
+                "restored:      {} band voxels OpenVDB had dropped (in filled gaps, at cavity walls)",
                 self.restored_voxels
             )?;
         }
@@ -211,6 +221,8 @@ struct Features {
     triangles: Vec<SignTriangle>,
     vertex_normals: Vec<DVec3>,
     topology: MeshTopology,
+    /// Each triangle's shell, numbered from 0.
+    shell_of: Vec<u32>,
 }
 
 /// Edge and vertex pseudonormals (Bærentzen and Aanæs: edges by the sum of the adjacent unit
@@ -274,9 +286,11 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
             }
         }
     }
-    let mut roots = HashSet::new();
+    let mut roots = HashMap::new();
+    let mut shell_of = Vec::with_capacity(tris.len());
     for (ti, t) in tris.iter().enumerate() {
-        roots.insert(shells.find(ti));
+        let next = roots.len() as u32;
+        shell_of.push(*roots.entry(shells.find(ti)).or_insert(next));
         let f = &mut out[ti];
         for c in 0..3 {
             f.uncertain_vertices[c] = vertex_uncertain[t[c] as usize];
@@ -287,7 +301,60 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
         triangles: out,
         vertex_normals,
         topology,
+        shell_of,
     }
+}
+
+/// Most vertices [`shells_overlap`] probes; beyond, every k-th vertex of each shell.
+const OVERLAP_PROBES: usize = 20_000;
+
+/// Whether a shell of a closed mesh lies partly inside another one with the same
+/// orientation (overlapping or nested solids, meant as their union), where the closest
+/// feature's pseudonormal is wrong. Probed at the vertices of shells whose bounding boxes meet
+/// another's, a small step off the surface along their pseudonormal: outside their own shell
+/// (w = 0 of it, exactly, for a closed shell), so the winding number there counts the other
+/// shells around the point. Inside a cavity (an inner shell wound inwards) it reads 0; inside
+/// an overlap 1.
+fn shells_overlap(mesh: &TriangleMesh, f: &Features, step: f64) -> Result<bool> {
+    let shells = f.topology.shells;
+    if shells < 2 {
+        return Ok(false);
+    }
+    let v = mesh.vertices();
+    let mut bbox = vec![(Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)); shells];
+    let mut vertex_shell = vec![u32::MAX; v.len()];
+    for (t, &s) in mesh.triangles().iter().zip(&f.shell_of) {
+        for &i in t {
+            let b = &mut bbox[s as usize];
+            *b = (b.0.min(v[i as usize]), b.1.max(v[i as usize]));
+            vertex_shell[i as usize] = s;
+        }
+    }
+    let meets = |a: usize, b: usize| {
+        let (p, q) = (bbox[a], bbox[b]);
+        p.0.cmple(q.1).all() && q.0.cmple(p.1).all()
+    };
+    // Shells whose boxes meet another's (pairwise: the boxes are few next to the vertices).
+    let met: Vec<bool> = (0..shells)
+        .map(|a| (0..shells).any(|b| a != b && meets(a, b)))
+        .collect();
+    let probed: Vec<usize> = (0..v.len())
+        .filter(|&i| vertex_shell[i] != u32::MAX && met[vertex_shell[i] as usize])
+        .collect();
+    let every = probed.len().div_ceil(OVERLAP_PROBES).max(1);
+    let points: Vec<DVec3> = probed
+        .iter()
+        .step_by(every)
+        .filter_map(|&i| {
+            let n = f.vertex_normals[i].try_normalize()?;
+            Some(v[i].as_dvec3() + step * n)
+        })
+        .collect();
+    if points.is_empty() {
+        return Ok(false);
+    }
+    // |w|: an inside-out mesh (all normals flipped) counts -1 inside.
+    Ok(mesh.winding_numbers(&points)?.iter().any(|w| w.abs() > 0.5))
 }
 
 /// One use of an edge (min, max): its triangle, edge slot, and whether it runs from min to max.
@@ -353,8 +420,13 @@ pub(crate) fn build(
     let flip = mesh.volume() < 0.0;
     let f = features(mesh, flip);
     report.topology = f.topology;
+    // Overlapping shells are probed only where the exact sign would be taken.
+    let overlap = settings.sign != SignMode::Winding
+        && f.topology.closed()
+        && shells_overlap(mesh, &f, 1e-3 * settings.voxel_size)?;
+    report.overlapping_shells = overlap;
     let used = match settings.sign {
-        SignMode::Auto if f.topology.closed() => SignMode::Exact,
+        SignMode::Auto if f.topology.closed() && !overlap => SignMode::Exact,
         SignMode::Auto => SignMode::Winding,
         SignMode::Exact if !f.topology.closed() => {
             return Err(Error::param(
@@ -371,6 +443,13 @@ pub(crate) fn build(
         other => other,
     };
     report.used = used;
+    if overlap && used == SignMode::Exact {
+        report.warnings.push(
+            "shells of the mesh overlap or nest with the same orientation: the exact sign calls \
+             the inside of one shell outside near another's surface (use winding or auto)"
+                .into(),
+        );
+    }
     let params = SignParams {
         voxel_size: settings.voxel_size,
         // meshToVolume takes its band widths as float.
@@ -400,6 +479,13 @@ pub(crate) fn build(
             "{} band voxels lie where the winding number is between 0.25 and 0.75 (beside open \
              sheets or holes): they were called outside, so material may be missing there",
             report.ambiguous_voxels
+        ));
+    }
+    if report.buried_triangles > 0 && !report.overlapping_shells {
+        report.warnings.push(format!(
+            "{} triangles lie inside the mesh's own material (a self-intersecting fold or an \
+             overlap): the exact sign may be wrong near them (use winding)",
+            report.buried_triangles
         ));
     }
     if report.unindexed_voxels > 0 {

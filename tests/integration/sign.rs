@@ -141,6 +141,67 @@ fn auto_is_the_default_and_picks_by_the_mesh() {
     }
 }
 
+/// Two cubes as separate shells, `b` wound inwards when `cavity`.
+fn two_cubes(a: (Vec3, Vec3), b: (Vec3, Vec3), cavity: bool) -> TriangleMesh {
+    let (mut v, mut t) = cuboid(a.0, a.1);
+    let (v2, t2) = cuboid(b.0, b.1);
+    let n = v.len() as u32;
+    v.extend(v2);
+    t.extend(t2.into_iter().map(|[i, j, k]| {
+        let tri = [i + n, j + n, k + n];
+        if cavity {
+            [tri[0], tri[2], tri[1]]
+        } else {
+            tri
+        }
+    }));
+    TriangleMesh::new(v, t).unwrap()
+}
+
+/// Overlapping closed shells (meant as their union): inside one, next to the other's
+/// surface, the closest feature says outside; Auto sees the overlap and takes the winding
+/// number. A cavity (an inner shell wound inwards) is no overlap: Auto stays exact.
+#[test]
+fn auto_takes_the_winding_number_where_shells_overlap() {
+    let a = (Vec3::splat(-2.0), Vec3::splat(2.0));
+    let overlapping = two_cubes(a, (Vec3::splat(1.0), Vec3::splat(3.0)), false);
+    let (g, report) = build(&overlapping, SignMode::Auto);
+    assert!(
+        report.topology.closed() && report.overlapping_shells,
+        "{report}"
+    );
+    assert_eq!(report.used, SignMode::Winding);
+    assert!(report.to_string().contains("shells overlap"), "{report}");
+    // 0.2 mm inside each cube, beside the other's faces: all material.
+    let probes = [
+        IVec3::new(4, 4, 4),
+        IVec3::new(6, 6, 6),
+        IVec3::new(11, 11, 11),
+    ];
+    let values = g.values_at(&probes).unwrap();
+    assert!(values.iter().all(|&v| v < 0.0), "{values:?}");
+    let (_, exact) = build(&overlapping, SignMode::Exact);
+    assert!(
+        exact.warnings.iter().any(|w| w.contains("overlap")),
+        "{exact}"
+    );
+
+    let hollow = two_cubes(a, (Vec3::splat(-1.0), Vec3::splat(1.0)), true);
+    let (g, report) = build(&hollow, SignMode::Auto);
+    assert!(!report.overlapping_shells, "{report}");
+    assert_eq!(report.used, SignMode::Exact);
+    // OpenVDB drops the cavity's walls from the band (its flood fill calls the cavity
+    // interior); they are restored, and the cavity is empty.
+    assert!(report.restored_voxels > 0, "{report}");
+    let values = g.values_at(&[IVec3::ZERO, IVec3::new(0, 0, 7)]).unwrap();
+    assert!(values[0] > 0.0 && values[1] < 0.0, "{values:?}");
+    let (flood, _) = build(&hollow, SignMode::Flood);
+    assert!(
+        flood.values_at(&[IVec3::ZERO]).unwrap()[0] < 0.0,
+        "the flood fill fills it"
+    );
+}
+
 #[test]
 fn exact_keeps_a_slot_narrower_than_the_band_open() {
     // 0.3 mm = 1.5 voxels: the flood fill closes it; the plane x = 0 lies inside it.

@@ -495,10 +495,15 @@ fn sign_rows(r: &SignReport) -> Vec<(&'static str, String)> {
         ),
         (
             "sign",
-            if r.requested == SignMode::Auto {
-                format!("{} (picked by auto)", r.used)
-            } else {
-                r.used.to_string()
+            match (r.requested, r.overlapping_shells) {
+                (SignMode::Auto, true) => {
+                    format!(
+                        "{} (picked by auto: closed, but its shells overlap)",
+                        r.used
+                    )
+                }
+                (SignMode::Auto, false) => format!("{} (picked by auto)", r.used),
+                _ => r.used.to_string(),
             },
         ),
         (
@@ -516,7 +521,7 @@ fn sign_rows(r: &SignReport) -> Vec<(&'static str, String)> {
         rows.push((
             "sign restored",
             format!(
-                "{} band voxels OpenVDB had dropped beside the corrections",
+                "{} band voxels OpenVDB had dropped (in filled gaps, at cavity walls)",
                 r.restored_voxels
             ),
         ));
