@@ -12,6 +12,11 @@
 
 #include "rust/cxx.h"
 
+namespace levelset_grid {
+// Arms the reserve that the unwinding after a std::bad_alloc allocates from (memory.cc).
+void arm_memory_reserve() noexcept;
+}  // namespace levelset_grid
+
 // Every bridge function returning Result goes through this: any exception (OpenVDB's,
 // std::bad_alloc, or anything else) becomes an Err with its message, never std::terminate.
 // std::bad_alloc is marked "OutOfMemory: " for Error::from_cxx.
@@ -19,6 +24,7 @@ namespace rust {
 namespace behavior {
 template <typename Try, typename Fail>
 static void trycatch(Try &&func, Fail &&fail) noexcept try {
+    levelset_grid::arm_memory_reserve();
     func();
 } catch (const std::bad_alloc &e) {
     fail((std::string("OutOfMemory: ") + e.what()).c_str());

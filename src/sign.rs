@@ -305,7 +305,7 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
     }
 }
 
-/// Most vertices [`shells_overlap`] probes; beyond, every k-th vertex of each shell.
+/// Most vertices [`shells_overlap`] probes; beyond, every k-th of the vertices it would probe.
 const OVERLAP_PROBES: usize = 20_000;
 
 /// Whether a shell of a closed mesh lies partly inside another one with the same

@@ -143,3 +143,58 @@ fn long_error_messages_stay_one_short_line() {
         stderr.len()
     );
 }
+
+/// Memory that runs out inside OpenVDB's meshToVolume is an error, not an abort: the unwinding
+/// after the first std::bad_alloc frees OpenVDB's partial trees, and Tree::clear allocates
+/// (before cpp/memory.cc's reserve, 6 of these 10 builds ended in std::terminate). Each build
+/// runs in its own lsg under an address-space limit (prlimit), with both sign routes.
+#[test]
+fn memory_running_out_in_openvdb_is_an_error_not_an_abort() {
+    use std::os::unix::process::ExitStatusExt;
+    if Command::new("prlimit").arg("--version").output().is_err() {
+        panic!("prlimit (util-linux) is needed for this test");
+    }
+    let dir = scratch("oom");
+    let stl = dir.join("cylinder.stl");
+    levelset_grid::TriangleMesh::cylinder(glam::Vec3::ZERO, 10.0, 20.0, 256)
+        .unwrap()
+        .write_to_path(&stl)
+        .unwrap();
+    let out_vdb = dir.join("out.vdb");
+    let mut out_of_memory = 0;
+    for sign in ["flood", "exact"] {
+        for mb in [200u64, 250, 300, 350, 400] {
+            let _ = std::fs::remove_file(&out_vdb);
+            let out = Command::new("prlimit")
+                .arg(format!("--as={}", mb * 1_000_000))
+                .arg(env!("CARGO_BIN_EXE_lsg"))
+                .args(["convert", stl.to_str().unwrap(), out_vdb.to_str().unwrap()])
+                .args(["--voxel", "0.03", "--sign", sign])
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.signal(),
+                None,
+                "{sign} at {mb} MB: killed by a signal: {stderr}"
+            );
+            if out.status.success() {
+                continue;
+            }
+            assert_eq!(out.status.code(), Some(1), "{sign} at {mb} MB: {stderr}");
+            assert!(
+                stderr.starts_with("lsg: error: ") && stderr.lines().count() == 1,
+                "{sign} at {mb} MB: not one error line: {stderr}"
+            );
+            out_of_memory += usize::from(stderr.contains("out of memory"));
+            assert!(
+                !out_vdb.exists(),
+                "{sign} at {mb} MB: a file was left behind"
+            );
+        }
+    }
+    assert!(
+        out_of_memory >= 4,
+        "only {out_of_memory} builds ran out of memory: the limits no longer reach OpenVDB"
+    );
+}
