@@ -1,11 +1,11 @@
 //! The contour tracer on arbitrary fields: the input chooses the size (up to 40 × 40), the
 //! origin (near 0 or at the i32 lattice's edges), the band, the level and the options, and its
 //! remaining bytes are the samples (any f32: NaN, infinities, subnormals). Every case ends in
-//! rings or an error; fields of moderate finite values away from the lattice's edges must give
+//! rings or an error; fields of moderate finite values, the lattice's edges included, must give
 //! closed, simple, disjoint rings wound by nesting (the checkers of the contour crate's tests).
 #![no_main]
 
-use levelset_contour::{assemble_polygons, trace, DenseField, TraceOptions};
+use levelset_contour::{assemble_polygons, trace, DenseField, TraceOptions, LATTICE_MARGIN};
 use libfuzzer_sys::fuzz_target;
 
 #[path = "../../crates/levelset-contour/tests/common/mod.rs"]
@@ -18,12 +18,17 @@ fuzz_target!(|data: &[u8]| {
     let (head, samples) = data.split_at(8);
     let w = 1 + usize::from(head[0] % 40);
     let h = 1 + usize::from(head[1] % 40);
-    let edge = |b: u8| match b % 4 {
-        0 => i32::MAX - i32::from(b >> 2),
-        1 => i32::MIN + i32::from(b >> 2),
-        _ => i32::from(b) - 128,
+    // Near 0, or up to the lattice's last allowed points (LATTICE_MARGIN from its ends) and,
+    // a quarter of the time, past them (refused).
+    let edge = |b: u8, size: usize| {
+        let (near, past) = (i32::from(b >> 3 & 7), if b >> 6 == 3 { 2 } else { 0 });
+        match b % 4 {
+            0 => i32::MAX - LATTICE_MARGIN - size as i32 - near + past,
+            1 => i32::MIN + LATTICE_MARGIN + near - past,
+            _ => i32::from(b) - 128,
+        }
     };
-    let origin = [edge(head[2]), edge(head[3])];
+    let origin = [edge(head[2], w), edge(head[3], h)];
     let values: Vec<f32> = (0..w * h)
         .map(|i| {
             let at = 4 * i;
@@ -32,7 +37,9 @@ fuzz_target!(|data: &[u8]| {
                 .map_or(0.0, |b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
         })
         .collect();
-    let mut field = DenseField::new(origin, w, h, values).expect("w * h values");
+    let Ok(mut field) = DenseField::new(origin, w, h, values) else {
+        return;
+    };
     if head[4] & 1 == 1 {
         field = field.with_band(
             -f64::from(head[4] >> 5) - 0.5,
@@ -57,14 +64,12 @@ fuzz_target!(|data: &[u8]| {
     let Ok(out) = trace(&field, &opts) else {
         return;
     };
-    // As in the contour crate's fuzz test: huge values lose crossings to rounding, and near
-    // the lattice's edges the checkers' own f64 arithmetic is in doubt.
+    // As in the contour crate's fuzz test: huge values lose crossings to rounding.
     let moderate = field
         .values()
         .iter()
         .all(|v| v.is_finite() && v.abs() < 1e6);
-    let near_edge = field.origin().iter().any(|o| o.unsigned_abs() > 1 << 30);
-    if moderate && !near_edge && opts.min_area == 0.0 {
+    if moderate && opts.min_area == 0.0 {
         for r in &out.rings {
             common::check_ring_basic(r).unwrap();
         }

@@ -57,6 +57,23 @@ pub enum ContourError {
         /// Tile positions of the bounding box asked for.
         positions: u64,
     },
+    /// A dense field's block comes within [`LATTICE_MARGIN`](crate::LATTICE_MARGIN) lattice
+    /// points of either end of the i32 range, where the tracer's walk around it and its reads
+    /// beyond a cell would leave the lattice.
+    #[error(
+        "dense field of {width}x{height} at ({}, {}) comes within {} of the i32 lattice's ends",
+        origin[0],
+        origin[1],
+        crate::LATTICE_MARGIN
+    )]
+    OffLattice {
+        /// Requested origin.
+        origin: [i32; 2],
+        /// Requested width.
+        width: usize,
+        /// Requested height.
+        height: usize,
+    },
     /// A dense field's value count does not match width × height.
     #[error("dense field of {width}x{height} needs {} values, got {len}", width * height)]
     SizeMismatch {

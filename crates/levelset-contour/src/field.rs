@@ -71,7 +71,9 @@ impl DenseField {
     /// Wraps `values` (row-major, `width * height` of them) with `values[0]` at lattice `origin`.
     ///
     /// # Errors
-    /// [`ContourError::SizeMismatch`] when `values.len() != width * height`.
+    /// [`ContourError::SizeMismatch`] when `values.len() != width * height`;
+    /// [`ContourError::OffLattice`] when the block comes within [`LATTICE_MARGIN`] of the ends
+    /// of the i32 lattice.
     pub fn new(
         origin: [i32; 2],
         width: usize,
@@ -83,6 +85,13 @@ impl DenseField {
                 width,
                 height,
                 len: values.len(),
+            });
+        }
+        if !(fits_lattice(origin[0], width) && fits_lattice(origin[1], height)) {
+            return Err(ContourError::OffLattice {
+                origin,
+                width,
+                height,
             });
         }
         Ok(Self::from_parts(origin, width, height, values))
@@ -101,19 +110,30 @@ impl DenseField {
     }
 
     /// Samples `f(i, j)` at every lattice point of the `width × height` block at `origin`.
+    ///
+    /// # Errors
+    /// [`ContourError::OffLattice`] when the block comes within [`LATTICE_MARGIN`] of the ends
+    /// of the i32 lattice (as for [`DenseField::new`]); `f` is not called then.
     pub fn from_fn(
         origin: [i32; 2],
         width: usize,
         height: usize,
         mut f: impl FnMut(i32, i32) -> f32,
-    ) -> Self {
+    ) -> Result<Self, ContourError> {
+        if !(fits_lattice(origin[0], width) && fits_lattice(origin[1], height)) {
+            return Err(ContourError::OffLattice {
+                origin,
+                width,
+                height,
+            });
+        }
         let mut values = Vec::with_capacity(width * height);
         for y in 0..height {
             for x in 0..width {
                 values.push(f(origin[0] + x as i32, origin[1] + y as i32));
             }
         }
-        Self::from_parts(origin, width, height, values)
+        Ok(Self::from_parts(origin, width, height, values))
     }
 
     /// Declares the open band of faithful levels; unless set explicitly, the outside value
@@ -177,6 +197,21 @@ pub(crate) fn checked_outside(outside: f64) -> Result<f64, ContourError> {
 }
 
 /// The outside value in force: the explicit one, else the band's upper end, else
+/// Lattice points a dense field keeps free at each end of the i32 range: the tracer walks
+/// the ring of cells around the field and reads a few samples beyond a cell (feature lines,
+/// saddle deciders, hidden bands), all in i32 arithmetic.
+pub const LATTICE_MARGIN: i32 = 8;
+
+/// Whether `size` samples from `origin` keep [`LATTICE_MARGIN`] lattice points free at both
+/// ends of the i32 range.
+fn fits_lattice(origin: i32, size: usize) -> bool {
+    let end = i64::try_from(size)
+        .ok()
+        .and_then(|n| i64::from(origin).checked_add(n));
+    i64::from(origin) >= i64::from(i32::MIN) + i64::from(LATTICE_MARGIN)
+        && end.is_some_and(|e| e <= i64::from(i32::MAX) - i64::from(LATTICE_MARGIN))
+}
+
 /// [`DEFAULT_OUTSIDE`].
 pub(crate) fn resolve_outside(outside: Option<f64>, band: Option<(f64, f64)>) -> f64 {
     outside.or(band.map(|b| b.1)).unwrap_or(DEFAULT_OUTSIDE)
@@ -216,6 +251,23 @@ mod tests {
             DenseField::new([0, 0], 2, 2, vec![0.0; 3]),
             Err(ContourError::SizeMismatch { len: 3, .. })
         ));
+    }
+
+    #[test]
+    fn blocks_leaving_the_lattice_are_errors() {
+        let off = |origin: [i32; 2], w: usize, h: usize| {
+            matches!(
+                DenseField::new(origin, w, h, vec![0.0; w * h]),
+                Err(ContourError::OffLattice { .. })
+            )
+        };
+        let (lo, hi) = (i32::MIN + LATTICE_MARGIN, i32::MAX - LATTICE_MARGIN);
+        assert!(off([lo - 1, 0], 2, 2));
+        assert!(off([0, lo - 1], 2, 2));
+        assert!(off([hi - 1, 0], 2, 2));
+        assert!(off([0, 0], usize::MAX, 0));
+        assert!(!off([lo, 0], 2, 2));
+        assert!(!off([hi - 2, hi - 2], 2, 2));
     }
 
     #[test]

@@ -679,6 +679,7 @@ mod tests {
     #[test]
     fn from_dense_reads_identically_and_compacts() {
         let d = DenseField::from_fn([-8, 0], 32, 24, |i, j| if i + j > 30 { 1.0 } else { -1.0 })
+            .unwrap()
             .with_band(-2.0, 2.0);
         let t = TiledField::from_dense(&d).unwrap();
         for j in -10..30 {

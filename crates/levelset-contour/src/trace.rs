@@ -336,21 +336,25 @@ impl<F: ScalarField + ?Sized> Tracer<'_, F> {
     /// direction so both neighbouring cells would get the same bits.
     #[inline]
     fn crossing(&self, i: i32, j: i32, v: &[f64; 4], edge: u8) -> DVec2 {
-        let t = |a: f64, b: f64| {
+        // Far out on the lattice (beyond about 2^20 cells) 1e-9 is below the coordinates'
+        // resolution and the nudge would round away: the margin grows to a few ulps there,
+        // from the edge's own start so that both cells agree.
+        let t = |a: f64, b: f64, start: f64| {
+            let margin = EDGE_MARGIN.max(4.0 * f64::EPSILON * (start.abs() + 1.0));
             let t = (self.level - a) / (b - a);
             // A NaN sample (or -inf) gives NaN: put it at the margin rather than nowhere.
             if t.is_nan() {
-                EDGE_MARGIN
+                margin
             } else {
-                t.clamp(EDGE_MARGIN, 1.0 - EDGE_MARGIN)
+                t.clamp(margin, 1.0 - margin)
             }
         };
         let (x, y) = (f64::from(i), f64::from(j));
         match edge {
-            0 => DVec2::new(x + t(v[0], v[1]), y),
-            1 => DVec2::new(x + 1.0, y + t(v[1], v[2])),
-            2 => DVec2::new(x + t(v[3], v[2]), y + 1.0),
-            _ => DVec2::new(x, y + t(v[0], v[3])),
+            0 => DVec2::new(x + t(v[0], v[1], x), y),
+            1 => DVec2::new(x + 1.0, y + t(v[1], v[2], y)),
+            2 => DVec2::new(x + t(v[3], v[2], x), y + 1.0),
+            _ => DVec2::new(x, y + t(v[0], v[3], y)),
         }
     }
 

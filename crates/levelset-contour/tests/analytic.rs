@@ -13,6 +13,7 @@ fn sdf_field(size: usize, band: f64, f: impl Fn(f64, f64) -> f64) -> DenseField 
     DenseField::from_fn([0, 0], size, size, |i, j| {
         f(f64::from(i), f64::from(j)).clamp(-band, band) as f32
     })
+    .unwrap()
     .with_band(-band, band)
 }
 
@@ -155,6 +156,41 @@ fn single_saddle_uses_the_centre_value() {
     assert!(c.rings[0].is_clockwise());
 }
 
+/// Samples exactly at the level are nudged apart by EDGE_MARGIN; at the i32 lattice's edges
+/// 1e-9 is below f64's resolution (2^-21 there), and the ring touched itself where two
+/// crossings rounded onto one lattice point (found by the tracer's fuzz loop, case 1232, at
+/// (2147483612, -2147483645)). The margin grows with the coordinate, so the same field gives a
+/// simple ring at every origin.
+#[test]
+fn level_samples_stay_apart_at_the_lattice_edges() {
+    let values = vec![
+        -3.989222e-10,
+        -2.0,
+        1.5,
+        0.5,
+        0.0,
+        -1.0,
+        -5.2264966e-31,
+        -8.163577e-13,
+        -0.5,
+        -1.0,
+    ];
+    let opts = TraceOptions::default().without_corners();
+    let (lo, hi) = (i32::MIN + LATTICE_MARGIN, i32::MAX - LATTICE_MARGIN);
+    for origin in [
+        [0, 0],
+        [2_147_483_612, -2_147_483_630],
+        [hi - 5, -3],
+        [7, lo],
+    ] {
+        let field = DenseField::new(origin, 5, 2, values.clone()).unwrap();
+        let c = trace(&field, &opts).unwrap();
+        assert_eq!(c.rings.len(), 1, "origin {origin:?}");
+        check_ring_basic(&c.rings[0]).unwrap();
+        check_simple_disjoint(&c.rings).unwrap_or_else(|e| panic!("origin {origin:?}: {e}"));
+    }
+}
+
 #[test]
 fn checkerboards() {
     // Crossings on the lattice edges, checked without corners; saddles by the bilinear
@@ -170,6 +206,7 @@ fn checkerboards() {
             6,
             |i, j| if (i + j) % 2 == 0 { inside } else { 1.0 },
         )
+        .unwrap()
     };
     // Centre exactly 0 → outside: every inside sample is its own diamond.
     let c = trace(&board(-1.0), &plain).unwrap();
@@ -207,6 +244,7 @@ fn ring_through_one_saddle_twice_is_not_cut_short() {
                 1.0
             }
         })
+        .unwrap()
     };
     let f = c_shape(-1.0);
     let c = trace(&f, &plain).unwrap();
@@ -259,7 +297,7 @@ fn deterministic_and_border_closing() {
     // Crossings on the lattice edges, checked without corners.
     let plain = TraceOptions::default().without_corners();
     // Material touching the domain border closes along the padding.
-    let f = DenseField::from_fn([-3, 4], 7, 5, |_, _| -1.0);
+    let f = DenseField::from_fn([-3, 4], 7, 5, |_, _| -1.0).unwrap();
     let a = trace(&f, &plain).unwrap();
     let b = trace(&f, &plain).unwrap();
     assert_eq!(a, b);
@@ -340,8 +378,9 @@ fn constant_tiles_alone_are_traced_like_dense_samples() {
             }
         }
     }
-    let dense =
-        DenseField::from_fn([-8, -8], 72, 56, |i, j| t.value(i, j) as f32).with_band(-2.0, 2.0);
+    let dense = DenseField::from_fn([-8, -8], 72, 56, |i, j| t.value(i, j) as f32)
+        .unwrap()
+        .with_band(-2.0, 2.0);
     for level in [0.0, -0.75] {
         let a = trace(&t, &TraceOptions::at_level(level)).unwrap();
         let b = trace(&dense, &TraceOptions::at_level(level)).unwrap();
@@ -428,6 +467,7 @@ fn corner_errors(feature: Option<f64>) -> (f64, f64, f64) {
         let f = DenseField::from_fn([0, 0], 41, 41, |i, j| {
             convex_sdf(&poly, DVec2::new(f64::from(i), f64::from(j))).clamp(-3.0, 3.0) as f32
         })
+        .unwrap()
         .with_band(-3.0, 3.0);
         let opts = TraceOptions {
             feature_angle_deg: feature,
@@ -493,6 +533,7 @@ fn thin_tips_give_one_ring() {
         let f = DenseField::from_fn([0, 0], 61, 61, |i, j| {
             convex_sdf(&poly, DVec2::new(f64::from(i), f64::from(j))).clamp(-3.0, 3.0) as f32
         })
+        .unwrap()
         .with_band(-3.0, 3.0);
         let count = |distance_unit| {
             let opts = TraceOptions {

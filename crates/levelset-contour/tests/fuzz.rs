@@ -53,18 +53,25 @@ impl Rng {
     }
 }
 
-fn case(rng: &mut Rng) -> (DenseField, f64, bool) {
+/// A random field, level and whether its values are finite; `Err` where the field's block
+/// (one in eight near the lattice's edges) leaves the i32 lattice with its padding.
+fn case(rng: &mut Rng) -> Result<(DenseField, f64, bool), ContourError> {
     let finite = rng.below(2) == 0;
     let w = 1 + rng.below(40) as usize;
     let h = 1 + rng.below(40) as usize;
-    let edge = |rng: &mut Rng| match rng.below(4) {
-        0 => i32::MAX - rng.below(64) as i32,
-        1 => i32::MIN + rng.below(64) as i32,
-        _ => rng.below(200) as i32 - 100,
+    // Up to the lattice's last allowed points (LATTICE_MARGIN from its ends), sometimes past.
+    let edge = |rng: &mut Rng, size: usize| {
+        let past = if rng.below(8) == 0 { 2 } else { 0 };
+        let near = rng.below(8) as i32;
+        match rng.below(4) {
+            0 => i32::MAX - LATTICE_MARGIN - size as i32 - near + past,
+            1 => i32::MIN + LATTICE_MARGIN + near - past,
+            _ => rng.below(200) as i32 - 100,
+        }
     };
-    let origin = [edge(rng), edge(rng)];
+    let origin = [edge(rng, w), edge(rng, h)];
     let values = (0..w * h).map(|_| rng.value(finite)).collect();
-    let mut field = DenseField::new(origin, w, h, values).unwrap();
+    let mut field = DenseField::new(origin, w, h, values)?;
     if rng.below(2) == 0 {
         let lo = -(rng.below(5) as f64) - 0.5;
         let hi = rng.below(5) as f64 + 0.5;
@@ -76,7 +83,7 @@ fn case(rng: &mut Rng) -> (DenseField, f64, bool) {
         2 => f64::from(rng.value(false)),
         _ => (rng.below(9) as f64 - 4.0) * 0.5,
     };
-    (field, level, finite)
+    Ok((field, level, finite))
 }
 
 #[test]
@@ -92,7 +99,10 @@ fn the_tracer_on_arbitrary_fields_returns_rings_or_errors() {
     let (mut traced, mut refused, mut rings) = (0u64, 0u64, 0usize);
     for seed in start..start + n {
         let mut rng = Rng(seed);
-        let (field, level, finite) = case(&mut rng);
+        let Ok((field, level, finite)) = case(&mut rng) else {
+            refused += 1;
+            continue;
+        };
         let opts = TraceOptions {
             level,
             min_area: if rng.below(2) == 0 { 0.0 } else { 0.25 },
@@ -111,14 +121,10 @@ fn the_tracer_on_arbitrary_fields_returns_rings_or_errors() {
         };
         traced += 1;
         rings += out.rings.len();
-        // Known finding, not yet looked into (seed 1232, origin near (2^31, -2^31)): a ring
-        // there touches itself at a vertex (the tracer, or the checker's precision at such
-        // coordinates); until then shapes are checked away from the lattice's edges.
-        let near_edge = field.origin().iter().any(|o| o.unsigned_abs() > 1 << 30);
         // Huge values lose the crossing's position to rounding; exact shape checks need
         // moderate finite fields.
         let moderate = field.values().iter().all(|v| v.abs() < 1e6);
-        if finite && moderate && !near_edge && opts.min_area == 0.0 {
+        if finite && moderate && opts.min_area == 0.0 {
             for r in &out.rings {
                 check_ring_basic(r).unwrap_or_else(|e| panic!("case {seed}: {e}"));
             }

@@ -15,6 +15,7 @@ fn target(r0: f64, r1: f64, d: f64) -> DenseField {
         let r = radius(f64::from(i), f64::from(j));
         (r - r1).max(r0 - r).min(r - d).clamp(-3.0, 3.0) as f32
     })
+    .unwrap()
     .with_band(-3.0, 3.0)
 }
 
@@ -74,7 +75,8 @@ fn many_rings_assemble_quickly() {
         let (x, y) = (f64::from(i % 10) - 4.5, f64::from(j % 10) - 4.5);
         let r = (x * x + y * y).sqrt();
         ((r - 4.0).max(1.5 - r)).clamp(-3.0, 3.0) as f32
-    });
+    })
+    .unwrap();
     let rings = trace(&f, &TraceOptions::default()).unwrap().rings;
     assert_eq!(rings.len(), 800);
     let polys = assemble_polygons(rings);

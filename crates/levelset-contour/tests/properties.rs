@@ -172,6 +172,7 @@ fn shapes() -> impl Strategy<Value = DenseField> {
                 .fold(f64::INFINITY, f64::min);
             d.clamp(-3.0, 3.0) as f32
         })
+        .unwrap()
         .with_band(-3.0, 3.0)
     })
 }
@@ -234,6 +235,7 @@ fn sharp_shapes() -> impl Strategy<Value = DenseField> {
                 });
             d.clamp(-3.0, 3.0) as f32
         })
+        .unwrap()
         .with_band(-3.0, 3.0)
     })
 }
