@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 
 use crate::ffi::{
     NativeGrid, Point3, ProgressSink, SignMethod, SignParams, SignStats, SignTriangle,
@@ -311,22 +311,30 @@ const OVERLAP_PROBES: usize = 20_000;
 /// Whether a shell of a closed mesh lies partly inside another one with the same
 /// orientation (overlapping or nested solids, meant as their union), where the closest
 /// feature's pseudonormal is wrong. Probed at the vertices of shells whose bounding boxes meet
-/// another's, a small step off the surface along their pseudonormal: outside their own shell
-/// (w = 0 of it, exactly, for a closed shell), so the winding number there counts the other
-/// shells around the point. Inside a cavity (an inner shell wound inwards) it reads 0; inside
-/// an overlap 1.
-fn shells_overlap(mesh: &TriangleMesh, f: &Features, step: f64) -> Result<bool> {
+/// another's, a small step off the surface along their pseudonormal, by the winding number
+/// of the whole mesh there: inside a cavity (an inner shell wound inwards) it reads 0, inside
+/// an overlap 1. It is summed shell by shell: the probe's own shell contributes exactly 0, or
+/// -1 for a shell wound against the mesh (`flip`: the pseudonormals are negated), and another
+/// closed shell exactly 0 outside its bounding box; only the other shells whose boxes hold a
+/// probe are evaluated, one batch each. Evaluating the whole mesh instead costs most near the
+/// probe's own triangles, 1e-3 voxel away.
+fn shells_overlap(mesh: &TriangleMesh, f: &Features, step: f64, flip: bool) -> Result<bool> {
     let shells = f.topology.shells;
     if shells < 2 {
         return Ok(false);
     }
     let v = mesh.vertices();
-    let mut bbox = vec![(Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)); shells];
+    let mut bbox = vec![(DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)); shells];
+    let mut volume = vec![0.0f64; shells];
+    let mut triangles_of: Vec<Vec<[u32; 3]>> = vec![Vec::new(); shells];
     let mut vertex_shell = vec![u32::MAX; v.len()];
     for (t, &s) in mesh.triangles().iter().zip(&f.shell_of) {
-        for &i in t {
+        let [a, b, c] = t.map(|i| v[i as usize].as_dvec3());
+        volume[s as usize] += a.dot(b.cross(c)) / 6.0;
+        triangles_of[s as usize].push(*t);
+        for (&i, p) in t.iter().zip([a, b, c]) {
             let b = &mut bbox[s as usize];
-            *b = (b.0.min(v[i as usize]), b.1.max(v[i as usize]));
+            *b = (b.0.min(p), b.1.max(p));
             vertex_shell[i as usize] = s;
         }
     }
@@ -342,19 +350,54 @@ fn shells_overlap(mesh: &TriangleMesh, f: &Features, step: f64) -> Result<bool> 
         .filter(|&i| vertex_shell[i] != u32::MAX && met[vertex_shell[i] as usize])
         .collect();
     let every = probed.len().div_ceil(OVERLAP_PROBES).max(1);
-    let points: Vec<DVec3> = probed
+    let probes: Vec<(DVec3, usize)> = probed
         .iter()
         .step_by(every)
         .filter_map(|&i| {
             let n = f.vertex_normals[i].try_normalize()?;
-            Some(v[i].as_dvec3() + step * n)
+            Some((v[i].as_dvec3() + step * n, vertex_shell[i] as usize))
         })
         .collect();
-    if points.is_empty() {
-        return Ok(false);
+    // The own shell's winding number at its probes: 0 outside it, -1 (+1 flipped) where it
+    // is wound against the pseudonormals and the probe lies in the region it encloses.
+    let own = |s: usize| match (volume[s] < 0.0, flip) {
+        (true, false) => -1.0,
+        (false, true) => 1.0,
+        _ => 0.0,
+    };
+    let mut w: Vec<f64> = probes.iter().map(|&(_, s)| own(s)).collect();
+    for (b, tris) in triangles_of.iter().enumerate() {
+        let (lo, hi) = bbox[b];
+        let held: Vec<usize> = (0..probes.len())
+            .filter(|&k| {
+                let (p, s) = probes[k];
+                s != b && p.cmpge(lo).all() && p.cmple(hi).all()
+            })
+            .collect();
+        if held.is_empty() {
+            continue;
+        }
+        // The shell alone, its vertices renumbered.
+        let mut local = HashMap::new();
+        let mut vertices = Vec::new();
+        let triangles: Vec<[u32; 3]> = tris
+            .iter()
+            .map(|t| {
+                t.map(|i| {
+                    *local.entry(i).or_insert_with(|| {
+                        vertices.push(v[i as usize]);
+                        (vertices.len() - 1) as u32
+                    })
+                })
+            })
+            .collect();
+        let points: Vec<DVec3> = held.iter().map(|&k| probes[k].0).collect();
+        let wb = crate::ffi::winding_numbers(&vertices, &triangles, &points)?;
+        for (&k, x) in held.iter().zip(wb) {
+            w[k] += x;
+        }
     }
-    // |w|: an inside-out mesh (all normals flipped) counts -1 inside.
-    Ok(mesh.winding_numbers(&points)?.iter().any(|w| w.abs() > 0.5))
+    Ok(w.iter().any(|w| w.abs() > 0.5))
 }
 
 /// One use of an edge (min, max): its triangle, edge slot, and whether it runs from min to max.
@@ -423,7 +466,7 @@ pub(crate) fn build(
     // Overlapping shells are probed only where the exact sign would be taken.
     let overlap = settings.sign != SignMode::Winding
         && f.topology.closed()
-        && shells_overlap(mesh, &f, 1e-3 * settings.voxel_size)?;
+        && shells_overlap(mesh, &f, 1e-3 * settings.voxel_size, flip)?;
     report.overlapping_shells = overlap;
     let used = match settings.sign {
         SignMode::Auto if f.topology.closed() && !overlap => SignMode::Exact,

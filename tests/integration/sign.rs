@@ -200,6 +200,17 @@ fn auto_takes_the_winding_number_where_shells_overlap() {
         flood.values_at(&[IVec3::ZERO]).unwrap()[0] < 0.0,
         "the flood fill fills it"
     );
+
+    // Inside out (every triangle reversed, so the pseudonormals are negated): the same
+    // verdicts, the probes' own shells counted with the other orientation.
+    let reversed = |m: &TriangleMesh| {
+        let t = m.triangles().iter().map(|&[i, j, k]| [i, k, j]).collect();
+        TriangleMesh::new(m.vertices().to_vec(), t).unwrap()
+    };
+    for (mesh, overlap) in [(&overlapping, true), (&hollow, false)] {
+        let (_, report) = build(&reversed(mesh), SignMode::Auto);
+        assert_eq!(report.overlapping_shells, overlap, "{report}");
+    }
 }
 
 #[test]
