@@ -1,8 +1,8 @@
 //! Building a level set from a mesh: `LevelSetGrid::from_mesh` (validation, memory estimate,
 //! zero-copy triangles, progress/cancel interrupter, interior check) against
 //! `reference::mesh_to_level_set`, the plain `tools::meshToLevelSet` call made directly in C++,
-//! in each sign mode the mesh allows, and beside them the winding number evaluated at every
-//! band voxel (what the winding mode avoids).
+//! in each sign mode the mesh allows (Auto, the default, among them), and beside them the
+//! winding number evaluated at every band voxel (what the winding mode avoids).
 //!
 //! Models come from $LSG_MODELS (default ../shared/models); missing models are skipped.
 
@@ -58,10 +58,11 @@ fn build(c: &mut Criterion) {
             &mesh,
             |b, m| b.iter(|| LevelSetGrid::from_mesh(m, &settings).unwrap()),
         );
+        // Auto (the default) picks Exact or Winding by the mesh; both are timed beside it.
         let modes: &[SignMode] = if mesh.is_closed() {
-            &[SignMode::Exact, SignMode::Winding]
+            &[SignMode::Auto, SignMode::Exact, SignMode::Winding]
         } else {
-            &[SignMode::Winding]
+            &[SignMode::Auto, SignMode::Winding]
         };
         for &mode in modes {
             let settings = BuildSettings::new(H).sign(mode);
