@@ -314,7 +314,7 @@ const OVERLAP_PROBES: usize = 20_000;
 /// another's, a small step off the surface along their pseudonormal, by the winding number
 /// of the whole mesh there: inside a cavity (an inner shell wound inwards) it reads 0, inside
 /// an overlap 1. It is summed shell by shell: the probe's own shell contributes exactly 0, or
-/// -1 for a shell wound against the mesh (`flip`: the pseudonormals are negated), and another
+/// -1 (+1 when `flip` negated the pseudonormals) for a shell wound against them, and another
 /// closed shell exactly 0 outside its bounding box; only the other shells whose boxes hold a
 /// probe are evaluated, one batch each. Evaluating the whole mesh instead costs most near the
 /// probe's own triangles, 1e-3 voxel away.

@@ -5,8 +5,7 @@
 
 use levelset_grid::{Axis, BuildSettings, CrossSection, LevelSetGrid, TriangleMesh};
 
-/// Meshes above this stay readers' inputs only: a build per input would slow the search (at
-/// 2,000 triangles and 24 voxels across, the binary STL target ran 4 inputs a second).
+/// Meshes above this stay readers' inputs only: a build per input would slow the search.
 const MAX_BUILD_TRIANGLES: usize = 64;
 
 pub fn build_and_slice(mesh: &TriangleMesh) {

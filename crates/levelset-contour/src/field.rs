@@ -196,7 +196,6 @@ pub(crate) fn checked_outside(outside: f64) -> Result<f64, ContourError> {
     }
 }
 
-/// The outside value in force: the explicit one, else the band's upper end, else
 /// Lattice points a dense field keeps free at each end of the i32 range: the tracer walks
 /// the ring of cells around the field and reads a few samples beyond a cell (feature lines,
 /// saddle deciders, hidden bands), all in i32 arithmetic.
@@ -212,6 +211,7 @@ fn fits_lattice(origin: i32, size: usize) -> bool {
         && end.is_some_and(|e| e <= i64::from(i32::MAX) - i64::from(LATTICE_MARGIN))
 }
 
+/// The outside value in force: the explicit one, else the band's upper end, else
 /// [`DEFAULT_OUTSIDE`].
 pub(crate) fn resolve_outside(outside: Option<f64>, band: Option<(f64, f64)>) -> f64 {
     outside.or(band.map(|b| b.1)).unwrap_or(DEFAULT_OUTSIDE)

@@ -24,7 +24,8 @@
 //! let disc = DenseField::from_fn([0, 0], 33, 33, |i, j| {
 //!     let (x, y) = (f64::from(i) - 16.0, f64::from(j) - 16.0);
 //!     ((x * x + y * y).sqrt() - 10.0).clamp(-3.0, 3.0) as f32
-//! }).unwrap()
+//! })
+//! .unwrap()
 //! .with_band(-3.0, 3.0);
 //!
 //! let contours = trace(&disc, &TraceOptions::default()).unwrap();

@@ -54,7 +54,7 @@ impl Rng {
 }
 
 /// A random field, level and whether its values are finite; `Err` where the field's block
-/// (one in eight near the lattice's edges) leaves the i32 lattice with its padding.
+/// (one in eight of those near the lattice's edges) comes within LATTICE_MARGIN of its ends.
 fn case(rng: &mut Rng) -> Result<(DenseField, f64, bool), ContourError> {
     let finite = rng.below(2) == 0;
     let w = 1 + rng.below(40) as usize;
