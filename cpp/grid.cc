@@ -14,6 +14,9 @@
 #include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tools/Prune.h>
 #include <openvdb/util/NullInterrupter.h>
+#include <openvdb/io/Stream.h>
+#include <boost/iostreams/device/array.hpp>
+#include <boost/iostreams/stream.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -296,29 +299,31 @@ uint64_t write_vdb(const Grid &g, rust::Str path, bool seekable) {
     return uint64_t(written);
 }
 
-std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name) {
+std::unique_ptr<Grid> read_vdb(rust::Slice<const uint8_t> bytes, rust::Str name) {
     ensure_init();
-    openvdb::io::File file{std::string(path)};
-    // Read everything now: delayed loading maps the file and reads leaves later, trusting
-    // the offsets and sizes in its "file_delayed_load" metadata.
-    file.open(/*delayLoad=*/false);
-    std::string wanted(name);
-    for (auto it = file.beginName(); it != file.endName(); ++it) {
-        const std::string gname = it.gridName();
-        if (!wanted.empty() && gname != wanted) continue;
-        const openvdb::GridBase::Ptr meta = file.readGridMetadata(gname);
-        const bool ok = meta->isType<FloatGrid>() && meta->getGridClass() == openvdb::GRID_LEVEL_SET;
-        if (!ok) {
-            if (!wanted.empty())
-                throw openvdb::TypeError("grid '" + gname + "' is not a float level set");
-            continue;
+    // The bytes the caller checked are the bytes read: reading the path again would read the
+    // file twice and could read another file than the one checked. A File-format stream reads
+    // as an io::Stream (descriptor, then grid, in order); delayLoad=false reads every leaf now
+    // instead of mapping a temporary copy and trusting its "file_delayed_load" offsets later.
+    namespace bio = boost::iostreams;
+    bio::stream<bio::array_source> in(reinterpret_cast<const char *>(bytes.data()), bytes.size());
+    openvdb::io::Stream stream(in, /*delayLoad=*/false);
+    const openvdb::GridPtrVecPtr grids = stream.getGrids();
+    const std::string wanted(name);
+    if (grids) {
+        for (const openvdb::GridBase::Ptr &g : *grids) {
+            if (!wanted.empty() && g->getName() != wanted) continue;
+            const bool ok = g->isType<FloatGrid>() && g->getGridClass() == openvdb::GRID_LEVEL_SET;
+            if (!ok) {
+                if (!wanted.empty())
+                    throw openvdb::TypeError("grid '" + wanted + "' is not a float level set");
+                continue;
+            }
+            FloatGrid::Ptr grid = openvdb::gridPtrCast<FloatGrid>(g);
+            check_transform(*grid);
+            return wrap(grid);
         }
-        FloatGrid::Ptr grid = openvdb::gridPtrCast<FloatGrid>(file.readGrid(gname));
-        file.close();
-        check_transform(*grid);
-        return wrap(grid);
     }
-    file.close();
     if (!wanted.empty()) throw openvdb::LookupError("no grid named '" + wanted + "' in the file");
     throw openvdb::LookupError("the file holds no float level-set grid");
 }

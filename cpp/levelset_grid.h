@@ -89,7 +89,9 @@ bool identical(const Grid &a, const Grid &b);
 // Returns the bytes written (0 when the target cannot seek: a FIFO or device); errors carry
 // the OS error as "errno N: ...".
 uint64_t write_vdb(const Grid &g, rust::Str path, bool seekable);
-std::unique_ptr<Grid> read_vdb(rust::Str path, rust::Str name);
+// Reads the named float level set (or the first one) from the bytes of a .vdb file, which
+// the caller has validated.
+std::unique_ptr<Grid> read_vdb(rust::Slice<const uint8_t> bytes, rust::Str name);
 void log_openvdb_warning(rust::Str message);
 
 // Surface pathing: the narrow band widened by `dilation` voxels each side (tools::dilateSdf,

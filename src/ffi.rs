@@ -320,7 +320,9 @@ mod bridge {
         fn identical(a: &Grid, b: &Grid) -> Result<bool>;
 
         fn write_vdb(g: &Grid, path: &str, seekable: bool) -> Result<u64>;
-        fn read_vdb(path: &str, name: &str) -> Result<UniquePtr<Grid>>;
+        /// The named float level set, or the first, from the bytes of a .vdb file that
+        /// `vdb_validate` has checked.
+        fn read_vdb(bytes: &[u8], name: &str) -> Result<UniquePtr<Grid>>;
         fn log_openvdb_warning(message: &str);
 
         fn widen_level_set(g: &Grid, dilation: i32, half_width: f64) -> Result<UniquePtr<Grid>>;

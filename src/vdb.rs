@@ -78,7 +78,7 @@ impl LevelSetGrid {
         let path = path.as_ref();
         // OpenVDB 10 trusts the sizes in the stream (a raw chunk longer than its leaf is read
         // into the leaf, a length is allocated before it is read): the whole stream is checked
-        // first, and nothing it would trust wrongly reaches it.
+        // first, and only the checked bytes reach it.
         let bytes = std::fs::read(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
@@ -87,16 +87,14 @@ impl LevelSetGrid {
             path: path.to_path_buf(),
             reason: format!("not a readable level set: {e}"),
         })?;
-        drop(bytes);
-        let grid = Self::wrap(NativeGrid::read_vdb(utf8(path)?, name.unwrap_or(""))).map_err(
-            |e| match e {
+        let grid =
+            Self::wrap(NativeGrid::read_vdb(&bytes, name.unwrap_or(""))).map_err(|e| match e {
                 Error::OpenVdb { kind, message } => Error::Format {
                     path: path.to_path_buf(),
                     reason: format!("not a readable level set ({kind}: {message})"),
                 },
                 other => other,
-            },
-        )?;
+            })?;
         // Sections and paths read the background as the distance beyond the band: a file's
         // background must be a usable one.
         let bg = grid.background();

@@ -8,7 +8,8 @@ use levelset_grid::{Axis, CrossSection, LevelSetGrid};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    // OpenVDB reads files, not buffers: one scratch file per process, in memory where /dev/shm is.
+    // read_vdb reads a path, as users call it: one scratch file per process, in memory where
+    // /dev/shm is.
     thread_local! {
         static PATH: std::path::PathBuf = {
             let dir = std::path::Path::new("/dev/shm");

@@ -177,8 +177,8 @@ impl NativeGrid {
         ))
     }
 
-    pub fn read_vdb(path: &str, name: &str) -> Result<Self> {
-        Self::new(bridge::read_vdb(path, name))
+    pub fn read_vdb(bytes: &[u8], name: &str) -> Result<Self> {
+        Self::new(bridge::read_vdb(bytes, name))
     }
 
     pub fn csg(&self, other: &Self, op: bridge::CsgOp) -> Result<Self> {

@@ -51,6 +51,37 @@ fn a_vdb_written_without_grid_offsets_reads_back() {
     same(&LevelSetGrid::read_vdb(&path, None).unwrap(), &g);
 }
 
+#[test]
+fn a_vdb_reads_from_a_fifo_and_from_a_path_that_is_not_utf8() {
+    // The checked bytes are the bytes OpenVDB reads: the file is read once, so a pipe works,
+    // and the path is never handed to C++ as text.
+    use std::os::unix::ffi::OsStrExt;
+    let dir = scratch("vdbcheck-read-once");
+    let g = LevelSetGrid::sphere(DVec3::new(0.1, 0.0, -0.2), 2.0, 0.2, 3.0).unwrap();
+    let plain = dir.join("sphere.vdb");
+    g.write_vdb(&plain).unwrap();
+    let bytes = std::fs::read(&plain).unwrap();
+
+    let odd = dir.join(std::ffi::OsStr::from_bytes(b"w\xfcrfel.vdb"));
+    std::fs::write(&odd, &bytes).unwrap();
+    same(&LevelSetGrid::read_vdb(&odd, None).unwrap(), &g);
+
+    let fifo = dir.join("in.vdb");
+    let _ = std::fs::remove_file(&fifo);
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        missing("mkfifo is not available");
+        return;
+    }
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::write(fifo, bytes).unwrap())
+    };
+    let read = LevelSetGrid::read_vdb(&fifo, None);
+    writer.join().unwrap();
+    same(&read.unwrap(), &g);
+}
+
 /// Runs `script` with /usr/bin/python3 and pyopenvdb, `dir` as argv[1]; false when missing.
 fn python(script: &str, dir: &std::path::Path) -> bool {
     let probe = std::process::Command::new("/usr/bin/python3")

@@ -87,13 +87,7 @@ impl DenseField {
                 len: values.len(),
             });
         }
-        if !(fits_lattice(origin[0], width) && fits_lattice(origin[1], height)) {
-            return Err(ContourError::OffLattice {
-                origin,
-                width,
-                height,
-            });
-        }
+        check_lattice(origin, width, height)?;
         Ok(Self::from_parts(origin, width, height, values))
     }
 
@@ -120,13 +114,7 @@ impl DenseField {
         height: usize,
         mut f: impl FnMut(i32, i32) -> f32,
     ) -> Result<Self, ContourError> {
-        if !(fits_lattice(origin[0], width) && fits_lattice(origin[1], height)) {
-            return Err(ContourError::OffLattice {
-                origin,
-                width,
-                height,
-            });
-        }
+        check_lattice(origin, width, height)?;
         let mut values = Vec::with_capacity(width * height);
         for y in 0..height {
             for x in 0..width {
@@ -200,6 +188,20 @@ pub(crate) fn checked_outside(outside: f64) -> Result<f64, ContourError> {
 /// the ring of cells around the field and reads a few samples beyond a cell (feature lines,
 /// saddle deciders, hidden bands), all in i32 arithmetic.
 pub const LATTICE_MARGIN: i32 = 8;
+
+/// [`ContourError::OffLattice`] unless a `width × height` block at `origin` keeps
+/// [`LATTICE_MARGIN`] lattice points free at both ends of the i32 range on both axes.
+fn check_lattice(origin: [i32; 2], width: usize, height: usize) -> Result<(), ContourError> {
+    if fits_lattice(origin[0], width) && fits_lattice(origin[1], height) {
+        Ok(())
+    } else {
+        Err(ContourError::OffLattice {
+            origin,
+            width,
+            height,
+        })
+    }
+}
 
 /// Whether `size` samples from `origin` keep [`LATTICE_MARGIN`] lattice points free at both
 /// ends of the i32 range.
