@@ -17,6 +17,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <array>
@@ -247,6 +248,15 @@ Vec3d closest_on_triangle(const Vec3d &p, const Vec3d &a, const Vec3d &b, const 
     feature = Feature::Face, which = 0;
     return a + ab * (vb * denom) + ac * (vc * denom);
 }
+
+// The band repair's decision for one inactive voxel: its value and closest triangle when it
+// joins the band (triangle -1 when it does not), and whether a winding number was evaluated.
+struct Restoration {
+    float value = 0.0f;
+    int32_t triangle = -1;
+    bool evaluated = false;
+    bool ambiguous = false;
+};
 
 // One active voxel's view of its closest triangle.
 struct VoxelSide {
@@ -498,8 +508,6 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     // would carry the gap's corrected sign through those holes into the material. From the
     // corrected voxels on, every inactive face neighbour nearer the mesh than the band width
     // is made active with its distance and sign, and the search goes on from it.
-    std::vector<Coord> queue;
-    for (const auto &v : corrected_at) queue.insert(queue.end(), v.begin(), v.end());
     // The cleanup also drops whole surfaces its flood fill calls interior: the walls of a
     // closed cavity (outside beyond them), or a shell inside another one (inside on both
     // sides). A triangle whose centre has no band is probed a step off its outer side: |w|
@@ -531,11 +539,11 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     }
     uint64_t restored = 0;
     {
-        FloatGrid::Accessor acc = grid->getAccessor();
-        openvdb::Int32Grid::Accessor index = index_grid.getAccessor();
         const double widest = std::max(params.exterior_width, params.interior_width) * h;
-        // Makes the inactive voxel ijk a band voxel when it lies within the band width.
-        const auto restore = [&](const Coord &ijk, int32_t hint) {
+        // What the inactive voxel ijk becomes: a band voxel when it lies within the band width.
+        // Read-only, so that a whole front of voxels is decided at once.
+        const auto decide = [&](const Coord &ijk, int32_t hint, FloatGrid::ConstAccessor &acc,
+                                openvdb::Int32Grid::ConstAccessor &index, Restoration &out) {
             if (acc.isValueOn(ijk)) return;
             const Vec3d p = xform->indexToWorld(ijk);
             // The closest of the neighbours' triangles, as meshToVolume widens its band;
@@ -562,30 +570,72 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             bool inside = on_it ? flood_inside : side < 0.0;
             if (winding && !on_it) {
                 const double w = mesh_tree(p);
-                ++stats.winding_evaluations;
-                stats.ambiguous_voxels += ambiguous(w);
+                out.evaluated = true;
+                out.ambiguous = ambiguous(w);
                 inside = w > threshold;
             }
             if (dist >= (inside ? params.interior_width : params.exterior_width) * h) return;
             const float mag = std::min(float(dist), background);
-            acc.setValueOn(ijk, inside ? -mag : mag);
-            index.setValueOn(ijk, nearest.triangle());
-            ++restored;
-            queue.push_back(ijk);
+            out.value = inside ? -mag : mag;
+            out.triangle = nearest.triangle();
         };
-        const auto grow = [&](size_t head) {
-            for (; head < queue.size(); ++head)
-                for (const Coord &step : FACE_STEPS) restore(queue[head] + step, -1);
+        // Breadth first, one front at a time: the front's voxels are decided in parallel
+        // against the grid as it stands, then applied in coordinate order, so the grid does
+        // not depend on the threads' schedule. Each restored voxel's inactive face
+        // neighbours form the next front.
+        std::vector<std::pair<Coord, int32_t>> front;  // a voxel and its triangle hint
+        std::vector<Restoration> decided;
+        const auto grow = [&] {
+            while (!front.empty()) {
+                tbb::parallel_sort(front.begin(), front.end());
+                front.erase(std::unique(front.begin(), front.end()), front.end());
+                decided.assign(front.size(), Restoration{});
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, front.size()), [&](const tbb::blocked_range<size_t> &r) {
+                    FloatGrid::ConstAccessor acc = grid->getConstAccessor();
+                    openvdb::Int32Grid::ConstAccessor index = index_grid.getConstAccessor();
+                    for (size_t i = r.begin(); i < r.end(); ++i)
+                        decide(front[i].first, front[i].second, acc, index, decided[i]);
+                });
+                std::vector<std::pair<Coord, int32_t>> next;
+                FloatGrid::Accessor acc = grid->getAccessor();
+                openvdb::Int32Grid::Accessor index = index_grid.getAccessor();
+                for (size_t i = 0; i < front.size(); ++i) {
+                    const Restoration &r = decided[i];
+                    stats.winding_evaluations += r.evaluated;
+                    stats.ambiguous_voxels += r.ambiguous;
+                    const Coord &ijk = front[i].first;
+                    if (r.triangle < 0 || acc.isValueOn(ijk)) continue;
+                    acc.setValueOn(ijk, r.value);
+                    index.setValueOn(ijk, r.triangle);
+                    ++restored;
+                    for (const Coord &step : FACE_STEPS)
+                        if (!acc.isValueOn(ijk + step)) next.emplace_back(ijk + step, -1);
+                }
+                front.swap(next);
+            }
         };
-        grow(0);
+        {
+            // Most corrected voxels' neighbours are band voxels already: only the others start.
+            std::vector<Coord> fixed;
+            for (const auto &v : corrected_at) fixed.insert(fixed.end(), v.begin(), v.end());
+            tbb::enumerable_thread_specific<std::vector<std::pair<Coord, int32_t>>> starts;
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, fixed.size()), [&](const tbb::blocked_range<size_t> &r) {
+                FloatGrid::ConstAccessor acc = grid->getConstAccessor();
+                std::vector<std::pair<Coord, int32_t>> &out = starts.local();
+                for (size_t i = r.begin(); i < r.end(); ++i)
+                    for (const Coord &step : FACE_STEPS)
+                        if (!acc.isValueOn(fixed[i] + step)) out.emplace_back(fixed[i] + step, -1);
+            });
+            for (const auto &v : starts) front.insert(front.end(), v.begin(), v.end());
+        }
+        grow();
         // The cavities last: the gaps' walls, restored above, are no seeds. A seed on the
         // surface (within f32 rounding) is restored, and its neighbours start.
-        const size_t from = queue.size();
         for (const auto &[ijk, t] : seeds) {
-            restore(ijk, t);
-            for (const Coord &step : FACE_STEPS) restore(ijk + step, t);
+            front.emplace_back(ijk, t);
+            for (const Coord &step : FACE_STEPS) front.emplace_back(ijk + step, t);
         }
-        grow(from);
+        grow();
     }
     stats.band_voxels = band + restored;
     stats.unindexed_voxels = unindexed;
