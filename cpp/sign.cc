@@ -63,14 +63,43 @@ Triangles triangles_of(rust::Slice<const MeshPoint> points,
     return t;
 }
 
-// The solid angle of triangle (a, b, c) seen from the origin, over 4π (Van Oosterom and
-// Strackee): positive when the origin is behind the triangle's counter-clockwise normal, so
-// that a closed mesh wound outward sums to 1 inside and 0 outside.
-double triangle_winding(const Vec3d &a, const Vec3d &b, const Vec3d &c) {
+// Sums arguments of complex numbers as the argument of their product, with one atan2 in the
+// end, counting the turns the partial sums make.
+class AngleSum {
+public:
+    // Adds arg(x + i y); a zero (the origin on a vertex or an edge's line) adds 0, as atan2.
+    void add(double x, double y) {
+        // Scaled to a largest part of 1, a product of n grows by at most 2^n: the few
+        // triangles of a leaf neither overflow nor underflow.
+        const double m = std::max(std::abs(x), std::abs(y));
+        if (!(m > 0.0) || !std::isfinite(m)) return;
+        x /= m, y /= m;
+        const double r = re_ * x - im_ * y, i = re_ * y + im_ * x;
+        // The arguments' sum left (-π, π] when two in the upper half plane give a product in
+        // the lower one, or two in the lower one a product in the upper one.
+        if (upper(re_, im_) && upper(x, y) && !upper(r, i)) ++turns_;
+        else if (!upper(re_, im_) && !upper(x, y) && upper(r, i)) --turns_;
+        re_ = r, im_ = i;
+    }
+    // The sum of the arguments added, radians.
+    double angle() const { return std::atan2(im_, re_) + TWO_PI * turns_; }
+
+private:
+    // Argument in (0, π]; the others in (-π, 0].
+    static bool upper(double x, double y) { return y > 0.0 || (y == 0.0 && x < 0.0); }
+    static constexpr double TWO_PI = 6.283185307179586476925286766559;
+    double re_ = 1.0, im_ = 0.0;
+    int turns_ = 0;
+};
+
+// Adds half the solid angle of triangle (a, b, c) seen from the origin, arg(den + i num) (Van
+// Oosterom and Strackee): positive when the origin is behind the triangle's counter-clockwise
+// normal, so that the halves of a closed mesh wound outward sum to 2π inside and 0 outside.
+void add_triangle_angle(const Vec3d &a, const Vec3d &b, const Vec3d &c, AngleSum &sum) {
     const double la = a.length(), lb = b.length(), lc = c.length();
     const double num = a.dot(b.cross(c));
     const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-    return 2.0 * std::atan2(num, den) / FOUR_PI;
+    if (num != 0.0 || den != 0.0) sum.add(den, num);
 }
 
 // A bounding volume hierarchy over the triangles; each node knows its area-weighted normal
@@ -105,11 +134,13 @@ public:
             if (r2 > BETA * BETA * n.radius * n.radius) {
                 w += n.dipole.dot(d) / (r2 * std::sqrt(r2) * FOUR_PI);
             } else if (n.count > 0) {
+                AngleSum sum;
                 for (uint32_t i = n.first; i < n.first + n.count; ++i) {
                     const size_t t = order_[i];
-                    w += triangle_winding(tris_.corner(t, 0) - q, tris_.corner(t, 1) - q,
-                                          tris_.corner(t, 2) - q);
+                    add_triangle_angle(tris_.corner(t, 0) - q, tris_.corner(t, 1) - q,
+                                       tris_.corner(t, 2) - q, sum);
                 }
+                w += sum.angle() / (0.5 * FOUR_PI);
             } else {
                 // Median splits keep the depth under 32 for 2^32 triangles: 128 entries hold
                 // the pending siblings of any path.
