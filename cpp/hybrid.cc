@@ -39,6 +39,46 @@ void for_each_tile(const FloatGrid &g, F f) {
         if (it.getBoundingBox(box)) f(box, *it);
     }
 }
+// Calls leaf(const LeafT &) for every leaf and tile(bbox, value) for every tile above the leaf
+// level (active or not) whose extent along axis a meets [kmin, kmax]. Nodes beyond that slab
+// are skipped unvisited: a deposit's thin slab of a large part costs what the slab holds.
+template <typename LeafF, typename TileF>
+void for_each_in_slab(const FloatGrid &g, int a, int kmin, int kmax, LeafF leaf, TileF tile) {
+    using Upper = openvdb::FloatTree::RootNodeType::ChildNodeType;
+    using Lower = Upper::ChildNodeType;
+    const auto meets = [&](const Coord &origin, int dim) {
+        return origin[a] <= kmax && origin[a] + dim - 1 >= kmin;
+    };
+    // The slots of an internal node that meets the slab: its children to `child`, its tiles to
+    // `tile`.
+    const auto slots = [&](const auto &node, const auto &child) {
+        using Node = std::decay_t<decltype(node)>;
+        constexpr int n = 1 << Node::LOG2DIM, cdim = Node::ChildNodeType::DIM;
+        const int o = node.origin()[a];
+        const int lo = std::max(kmin - o, 0) / cdim;
+        const int hi = std::min(kmax - o, int(Node::DIM) - 1) / cdim;
+        const int b = (a + 1) % 3, c = (a + 2) % 3;
+        int at[3];
+        for (at[b] = 0; at[b] < n; ++at[b])
+            for (at[c] = 0; at[c] < n; ++at[c])
+                for (at[a] = lo; at[a] <= hi; ++at[a]) {
+                    const openvdb::Index i =
+                        (at[0] << (2 * Node::LOG2DIM)) + (at[1] << Node::LOG2DIM) + at[2];
+                    const auto &slot = node.getTable()[i];
+                    if (node.isChildMaskOn(i))
+                        child(*slot.getChild());
+                    else
+                        tile(CoordBBox::createCube(node.offsetToGlobalCoord(i), cdim), slot.getValue());
+                }
+    };
+    const auto &root = g.tree().root();
+    for (auto it = root.cbeginValueAll(); it; ++it)
+        if (meets(it.getCoord(), Upper::DIM)) tile(CoordBBox::createCube(it.getCoord(), Upper::DIM), *it);
+    for (auto it = root.cbeginChildOn(); it; ++it)
+        if (meets(it->origin(), Upper::DIM))
+            slots(*it, [&](const Lower &lower) { slots(lower, leaf); });
+}
+
 // What bounds the built part: removed material stays removed (max with −removed) and a base
 // (stock, build plate) stays material (min with base). Empty grids bound nothing and cost no
 // lookups.
@@ -147,18 +187,17 @@ void deposit_layers(Grid &partial, const Grid &part, const Grid &beads, const Gr
     };
     std::vector<Job> jobs;
     openvdb::FloatGrid::Accessor acc = dst.getAccessor();
-    for (auto it = src.tree().cbeginLeaf(); it; ++it) {
-        const LeafT &leaf = *it;
-        const int k0 = leaf.origin()[a], k1 = k0 + 7;
-        if (k1 < kmin || k0 > kmax) continue;
-        if (k1 <= k_done && !bounds.active()) {
+    const auto leaf_job = [&](const LeafT &leaf) {
+        if (leaf.origin()[a] + 7 <= k_done && !bounds.active()) {
             // Wholly below the front's band: a copy of the part's leaf.
             dst.tree().addLeaf(new LeafT(leaf));
-            continue;
+            return;
         }
         jobs.push_back({acc.touchLeaf(leaf.origin()), &leaf, 0.0f});
-    }
-    for_each_tile(src, [&](const CoordBBox &tile, float p) {
+    };
+    // The tiles' and leaves' regions are disjoint, so each one's changes to the partial part
+    // leave the others' jobs alone.
+    for_each_in_slab(src, a, kmin, kmax, leaf_job, [&](const CoordBBox &tile, float p) {
         CoordBBox box = tile;
         box.min()[a] = std::max(box.min()[a], kmin);
         box.max()[a] = std::min(box.max()[a], kmax);

@@ -42,6 +42,60 @@ fn partial_sphere_volumes_follow_the_front_and_end_at_the_whole_part() {
 }
 
 #[test]
+fn layer_deposits_fill_interior_tiles_as_one_deposit_does() {
+    // A box wide enough to hold tiles above the leaf level (128-voxel regions) inside: deposits
+    // visit only the nodes of their slab, and must meet these tiles as they meet leaves.
+    let (lo, hi) = (
+        DVec3::new(-150.0, -140.0, -130.0),
+        DVec3::new(150.0, 140.0, 130.0),
+    );
+    let part = LevelSetGrid::cuboid(lo, hi, 1.0, 3.0).unwrap();
+    let probes: Vec<DVec3> = (0..=20)
+        .flat_map(|i| (0..=20).map(move |j| (i, j)))
+        .flat_map(|(i, j)| (0..=20).map(move |k| DVec3::new(i as f64, j as f64, k as f64)))
+        .map(|t| lo - 10.0 + (hi - lo + 20.0) * t / 20.0)
+        .collect();
+    for axis in [Axis::X, Axis::Y, Axis::Z] {
+        let a = axis.index();
+        let mut layers = BuildState::new(&part, axis).unwrap();
+        let mut once = BuildState::new(&part, axis).unwrap();
+        let mid = 0.5 * (lo[a] + hi[a]) + 7.3;
+        let mut h = lo[a] - 2.0;
+        while h < mid {
+            h = (h + 1.0).min(mid);
+            layers.deposit_to(h).unwrap();
+        }
+        once.deposit_to(mid).unwrap();
+        assert!(
+            layers.partial().identical(once.partial()).unwrap(),
+            "{axis}"
+        );
+        // The inactive values (the inside's sign) agree too, and the front is where it was asked.
+        let (l, o) = (layers.partial(), once.partial());
+        assert_eq!(
+            l.sample(&probes).unwrap(),
+            o.sample(&probes).unwrap(),
+            "{axis}"
+        );
+        let mut size = hi - lo;
+        size[a] = mid - lo[a];
+        let exact = size.x * size.y * size.z;
+        let v = l.measure().unwrap().volume;
+        assert!((v - exact).abs() < 2e-3 * exact, "{axis}: {v} vs {exact}");
+        // Layer by layer to the top: the part itself.
+        while h < hi[a] + 4.0 {
+            h += 1.0;
+            layers.deposit_to(h).unwrap();
+        }
+        assert!(layers.partial().identical(&part).unwrap(), "{axis}");
+        assert_eq!(
+            layers.partial().sample(&probes).unwrap(),
+            part.sample(&probes).unwrap()
+        );
+    }
+}
+
+#[test]
 fn partial_part_slices_and_is_closed_at_the_front() {
     let part = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.1, 3.0).unwrap();
     let mut state = BuildState::new(&part, Axis::Z).unwrap();
