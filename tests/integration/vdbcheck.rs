@@ -27,17 +27,26 @@ fn same(a: &LevelSetGrid, b: &LevelSetGrid) {
     );
 }
 
+/// A new FIFO `name` in `dir`, or None after [`missing`] where mkfifo is not available.
+fn fifo(dir: &std::path::Path, name: &str) -> Option<std::path::PathBuf> {
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    let made = std::process::Command::new("mkfifo").arg(&path).status();
+    if made.is_ok_and(|s| s.success()) {
+        Some(path)
+    } else {
+        missing("mkfifo is not available");
+        None
+    }
+}
+
 #[test]
 fn a_vdb_written_without_grid_offsets_reads_back() {
     // Devices and FIFOs are written without offsets (a stream cannot seek back to them).
     let dir = scratch("vdbcheck-fifo");
-    let fifo = dir.join("pipe.vdb");
-    let _ = std::fs::remove_file(&fifo);
-    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-    if !made.is_ok_and(|s| s.success()) {
-        missing("mkfifo is not available");
+    let Some(fifo) = fifo(&dir, "pipe.vdb") else {
         return;
-    }
+    };
     let g = LevelSetGrid::sphere(DVec3::new(0.1, 0.0, -0.2), 2.0, 0.2, 3.0).unwrap();
     let reader = {
         let fifo = fifo.clone();
@@ -66,13 +75,9 @@ fn a_vdb_reads_from_a_fifo_and_from_a_path_that_is_not_utf8() {
     std::fs::write(&odd, &bytes).unwrap();
     same(&LevelSetGrid::read_vdb(&odd, None).unwrap(), &g);
 
-    let fifo = dir.join("in.vdb");
-    let _ = std::fs::remove_file(&fifo);
-    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-    if !made.is_ok_and(|s| s.success()) {
-        missing("mkfifo is not available");
+    let Some(fifo) = fifo(&dir, "in.vdb") else {
         return;
-    }
+    };
     let writer = {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::write(fifo, bytes).unwrap())
