@@ -616,6 +616,10 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
         // neighbours form the next front.
         std::vector<std::pair<Coord, int32_t>> front;  // a voxel and its triangle hint
         std::vector<Restoration> decided;
+        const auto add_inactive_neighbours = [](auto &acc, const Coord &ijk, auto &to) {
+            for (const Coord &step : FACE_STEPS)
+                if (!acc.isValueOn(ijk + step)) to.emplace_back(ijk + step, -1);
+        };
         const auto grow = [&] {
             while (!front.empty()) {
                 tbb::parallel_sort(front.begin(), front.end());
@@ -639,8 +643,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     acc.setValueOn(ijk, r.value);
                     index.setValueOn(ijk, r.triangle);
                     ++restored;
-                    for (const Coord &step : FACE_STEPS)
-                        if (!acc.isValueOn(ijk + step)) next.emplace_back(ijk + step, -1);
+                    add_inactive_neighbours(acc, ijk, next);
                 }
                 front.swap(next);
             }
@@ -653,9 +656,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             tbb::parallel_for(tbb::blocked_range<size_t>(0, fixed.size()), [&](const tbb::blocked_range<size_t> &r) {
                 FloatGrid::ConstAccessor acc = grid->getConstAccessor();
                 std::vector<std::pair<Coord, int32_t>> &out = starts.local();
-                for (size_t i = r.begin(); i < r.end(); ++i)
-                    for (const Coord &step : FACE_STEPS)
-                        if (!acc.isValueOn(fixed[i] + step)) out.emplace_back(fixed[i] + step, -1);
+                for (size_t i = r.begin(); i < r.end(); ++i) add_inactive_neighbours(acc, fixed[i], out);
             });
             for (const auto &v : starts) front.insert(front.end(), v.begin(), v.end());
         }
