@@ -258,6 +258,17 @@ fn trilinear(v: &[[[f32; 2]; 2]; 2], f: DVec3) -> f32 {
     lerp(x0, x1, u)
 }
 
+/// The best of the corners' Lipschitz bounds at fraction `f` of a cell of size `h`: the
+/// distance changes by at most the distance moved.
+fn corner_bound(corners: &[f32], f: DVec3, h: f64) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for (n, &x) in corners.iter().enumerate() {
+        let corner = DVec3::new((n >> 2) as f64, ((n >> 1) & 1) as f64, (n & 1) as f64);
+        best = best.max(f64::from(x) - ((f - corner) * h).length());
+    }
+    best
+}
+
 /// Rounding of f32 values and of the sampling arithmetic, relative to the band.
 const ROUNDING: f64 = 1e-5;
 
@@ -282,14 +293,17 @@ impl DistanceField for DistanceVolume {
         let slack = ROUNDING * f64::from(bg).max(1.0);
         if d_min > 0.0 {
             let q = h * h * (f.x * (1.0 - f.x) + f.y * (1.0 - f.y) + f.z * (1.0 - f.z));
-            return (interp - q / (2.0 * d_min) - slack).min(self.background());
+            let curved = interp - q / (2.0 * d_min);
+            // The curvature bound degrades as the cell nears the surface (d_min → 0): the
+            // corners' Lipschitz bound, always valid, then does better.
+            let bound = if curved < interp - 0.25 * h {
+                curved.max(corner_bound(flat, f, h))
+            } else {
+                curved
+            };
+            return (bound - slack).min(self.background());
         }
-        let mut best = f64::NEG_INFINITY;
-        for (n, &x) in flat.iter().enumerate() {
-            let corner = DVec3::new((n >> 2) as f64, ((n >> 1) & 1) as f64, (n & 1) as f64);
-            best = best.max(f64::from(x) - ((f - corner) * h).length());
-        }
-        best - slack
+        corner_bound(flat, f, h) - slack
     }
 
     fn estimate(&self, p: DVec3) -> f64 {

@@ -226,6 +226,40 @@ fn distance_volume_samples_are_the_grids_bit_for_bit() {
 }
 
 #[test]
+fn distance_volume_bounds_hold_and_stay_within_two_voxels_near_the_surface() {
+    use levelset_grid::levelset_cam::DistanceField;
+    use levelset_grid::DistanceVolume;
+    let (c, r, h) = (DVec3::new(0.3, -0.2, 0.1), 4.0, 0.1);
+    let grid = LevelSetGrid::sphere(c, r, h, 3.0).unwrap();
+    let v = DistanceVolume::new(&grid).unwrap();
+    let mut loosest: f64 = 0.0;
+    // Points from the surface out to the band's edge, where a cell's nearest corner can lie
+    // just beyond the cell's radius (the curvature bound's weak case).
+    for i in 0..40_000 {
+        let t = f64::from(i);
+        let dir = DVec3::new(
+            (t * 0.7).cos() * (t * 0.013).sin(),
+            (t * 0.7).sin() * (t * 0.013).sin(),
+            (t * 0.013).cos(),
+        );
+        let d = 0.25 * (t * 0.000_25).fract();
+        let p = c + dir.normalize() * (r + d);
+        let exact = (p - c).length() - r;
+        let lb = v.lower_bound(p, 0.0);
+        let ub = v.upper_bound(p);
+        assert!(
+            lb <= exact + 1e-4 && exact <= ub + 1e-4,
+            "{lb} <= {exact} <= {ub} at {p}"
+        );
+        loosest = loosest.max(exact - lb);
+    }
+    assert!(
+        loosest < 1.8 * h,
+        "a lower bound {loosest} below the distance"
+    );
+}
+
+#[test]
 fn a_bead_builds_the_voxels_it_traverses() {
     let part = LevelSetGrid::sphere(DVec3::ZERO, 5.0, 0.05, 3.0).unwrap();
     let mut state = BuildState::new(&part, Axis::Z).unwrap();
