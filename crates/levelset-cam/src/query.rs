@@ -124,14 +124,28 @@ struct Cell {
     prim: usize,
     radius: f64,
     bound: f64,
+    /// Lower bound at the centre, less the offset: how near the material the centre is.
+    centre: f64,
+    /// Whether the cell may still reach deeper than the tolerance.
+    open: bool,
 }
 
-/// A cell in the queue, worst (lowest) bound first.
+/// A cell in the queue. Open cells (not yet proven within the tolerance) come first, nearest
+/// the material first: a collision is proven at a point inside, which this order reaches in
+/// few splits. Then the others, lowest bound first, so that the first of them is the lowest
+/// bound of all.
 struct Queued(Cell);
+
+impl Queued {
+    fn key(&self) -> (bool, f64) {
+        let c = &self.0;
+        (c.open, if c.open { c.centre } else { c.bound })
+    }
+}
 
 impl PartialEq for Queued {
     fn eq(&self, other: &Self) -> bool {
-        self.0.bound.total_cmp(&other.0.bound).is_eq()
+        self.cmp(other).is_eq()
     }
 }
 impl Eq for Queued {}
@@ -142,7 +156,8 @@ impl PartialOrd for Queued {
 }
 impl Ord for Queued {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        other.0.bound.total_cmp(&self.0.bound)
+        let ((a_open, a), (b_open, b)) = (self.key(), other.key());
+        a_open.cmp(&b_open).then_with(|| b.total_cmp(&a))
     }
 }
 
@@ -182,6 +197,8 @@ struct Evaluator<'a, F: ?Sized> {
     frame: (DVec3, DVec3),
     prims: &'a [RoundedCylinder],
     need: f64,
+    /// The body's tolerance: cells whose bound is below −tol are open.
+    tol: f64,
     exact: bool,
     /// Smallest value of (upper bound at a core point − offset): below −tolerance the
     /// collision is certain.
@@ -214,6 +231,8 @@ impl<F: DistanceField + ?Sized> Evaluator<'_, F> {
             prim,
             radius,
             bound: lo - offset - radius,
+            centre: lo - offset,
+            open: lo - offset - radius < -self.tol,
         }
     }
 
@@ -266,6 +285,7 @@ fn body_bound<F: DistanceField + ?Sized>(
             frame: pose.frame(),
             prims,
             need: s.clearance_cap,
+            tol,
             exact: s.exact_near_contact,
             certain: f64::INFINITY,
             estimate: f64::INFINITY,
@@ -285,7 +305,8 @@ fn body_bound<F: DistanceField + ?Sized>(
             if ev.certain < -tol {
                 return (worst.bound, true);
             }
-            let goal = if worst.bound < -tol {
+            // Verdict only (accuracy 1): proving the tolerance suffices.
+            let goal = if worst.bound < -tol || s.clearance_accuracy >= 1.0 {
                 -tol
             } else {
                 let est = ev.estimate.min(s.clearance_cap);
@@ -554,7 +575,8 @@ fn trace_sphere<F: DistanceField + ?Sized>(
 /// Lowers a sphere that stopped within the drop tolerance of the surface onto it, where the
 /// field has exact distances: on a slope, stopping at a normal distance ε leaves it ε / cos
 /// above the contact along the axis. Bisects the exact clearance between `t` and one step past
-/// ε / cos (the slope from the field's gradient) and returns the lowest clear parameter.
+/// ε / cos (the slope from the field's gradient) to a tenth of the drop tolerance, and returns
+/// the lowest clear parameter found.
 fn settle<F: DistanceField + ?Sized>(
     field: &F,
     centre: DVec3,
@@ -585,7 +607,12 @@ fn settle<F: DistanceField + ?Sized>(
         None => return t,
         _ => {}
     }
+    // To a tenth of the drop tolerance: the result then sits at most that much above the
+    // contact, well inside what the tolerance already allows.
     for _ in 0..12 {
+        if hi - lo <= 0.1 * s.drop_tolerance {
+            break;
+        }
         let mid = 0.5 * (lo + hi);
         match gap(mid) {
             Some(g) if g >= 0.0 => lo = mid,
