@@ -5,6 +5,8 @@
 #include "levelset-grid/src/ffi.rs.h"
 
 #include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/math/Stencils.h>
+#include <openvdb/tree/LeafManager.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -143,9 +145,69 @@ void export_tiles(const Grid &g, rust::Slice<Tile> out) {
     require(n == out.size(), "tile export size");
 }
 
+// The area as OpenVDB's levelSetMeasure sums it (a Dirac delta 3 voxels wide times |∇φ|). The
+// volume as the matching smeared Heaviside summed over the voxels, not as levelSetMeasure's
+// divergence sum of x·∇φ: that sum's first moment is off by up to 0.04 voxels for a plane at most
+// offsets within a voxel, and x grows with the distance from the index origin, so a build front's
+// volume swung by a percent as the front moved within a voxel. The Heaviside's sum is exact for a
+// plane at any offset; on a curved surface it exceeds the volume by the delta's second moment
+// times the total mean curvature, which is subtracted.
 Measure measure(const Grid &g) {
-    openvdb::tools::LevelSetMeasure<FloatGrid> m(G(g));
-    return Measure{double(m.area(true)), double(m.volume(true))};
+    const FloatGrid &grid = G(g);
+    openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.tree());
+    const size_t count = leaves.leafCount();
+    struct Sums {
+        double area = 0.0, inside = 0.0, curvature = 0.0;
+    };
+    std::vector<Sums> sums(count);
+    const double dx = grid.voxelSize()[0];
+    const openvdb::tools::DiracDelta<double> delta(1.5);  // in voxel units, as levelSetMeasure
+    const double pi = openvdb::math::pi<double>();
+    // The integral of that delta up to x (voxel units): how much of a voxel is outside.
+    const auto outside = [&](double x) {
+        if (x <= -1.5) return 0.0;
+        if (x >= 1.5) return 1.0;
+        return (x + 1.5) / 3.0 + std::sin(2.0 * pi * x / 3.0) / (2.0 * pi);
+    };
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 16), [&](const auto &r) {
+        openvdb::math::CurvatureStencil<FloatGrid, false> stencil(grid);
+        for (size_t n = r.begin(); n < r.end(); ++n) {
+            Sums &s = sums[n];
+            for (auto it = leaves.leaf(n).cbeginValueAll(); it; ++it) {
+                const double x = double(*it) / dx;
+                if (!it.isValueOn()) {
+                    s.inside += x < 0.0 ? 1.0 : 0.0;
+                    continue;
+                }
+                s.inside += 1.0 - outside(x);
+                const double dd = delta(x);
+                if (dd <= 0.0) continue;
+                stencil.moveTo(it);
+                float mean = 0.0f, gauss = 0.0f;
+                stencil.curvatures(mean, gauss);
+                const double da = dd * Vec3d(stencil.gradient()).length();
+                s.area += da;
+                s.curvature += da * double(mean);
+            }
+        }
+    });
+    // Summed in leaf order: the same result on every run.
+    Sums total;
+    for (const Sums &s : sums) {
+        total.area += s.area;
+        total.inside += s.inside;
+        total.curvature += s.curvature;
+    }
+    // Tiles inside: the interior above the leaf level.
+    auto tiles = grid.tree().cbeginValueAll();
+    tiles.setMaxDepth(grid.tree().treeDepth() - 2);
+    for (; tiles; ++tiles)
+        if (tiles.isTileValue() && *tiles < 0.0f) total.inside += double(tiles.getVoxelCount());
+    const double second_moment = 2.25 * (1.0 / 3.0 - 2.0 / (pi * pi));  // voxels²
+    const double area = total.area * dx * dx;
+    const double mean_curvature = total.curvature * dx * dx;  // ∫ H dA, world units
+    const double volume = total.inside * dx * dx * dx - second_moment * dx * dx * mean_curvature;
+    return Measure{area, volume};
 }
 
 std::unique_ptr<Grid> empty_like(const Grid &g) {

@@ -391,7 +391,7 @@ mod bridge {
         /// The number of tiles above the leaf level.
         fn tile_count(g: &Grid) -> usize;
         fn export_tiles(g: &Grid, out: &mut [Tile]) -> Result<()>;
-        /// Area and volume (OpenVDB's levelSetMeasure).
+        /// Area (levelSetMeasure's) and volume (a smeared Heaviside sum) of the zero surface.
         fn measure(g: &Grid) -> Result<Measure>;
         /// A grid without voxels on the same transform and background.
         fn empty_like(g: &Grid) -> Result<UniquePtr<Grid>>;

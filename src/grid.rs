@@ -490,8 +490,11 @@ impl LevelSetGrid {
         Self::wrap(self.inner.widened(dilation as i32, half_width_voxels))
     }
 
-    /// Area (world units²) and enclosed volume (world units³) of the zero surface (OpenVDB's
-    /// levelSetMeasure over the narrow band).
+    /// Area (world units²) and enclosed volume (world units³) of the zero surface. The area is
+    /// OpenVDB's levelSetMeasure (a smeared Dirac delta over the narrow band); the volume sums
+    /// the matching smeared Heaviside over the voxels, less its curvature bias, instead of
+    /// levelSetMeasure's divergence sum, whose error on a flat face depends on where the face
+    /// lies within a voxel (a build front's volume swung by a percent as it rose).
     ///
     /// # Errors
     /// [`Error::OpenVdb`] if OpenVDB rejects the grid (not a level set).

@@ -252,7 +252,7 @@ impl NativeGrid {
         bridge::identical(self.get(), other.get()).map_err(Error::from_cxx)
     }
 
-    /// (area, volume) of the zero surface, levelSetMeasure.
+    /// (area, volume) of the zero surface.
     pub fn measure(&self) -> Result<(f64, f64)> {
         let m = bridge::measure(self.get()).map_err(Error::from_cxx)?;
         Ok((m.area, m.volume))

@@ -42,6 +42,40 @@ fn partial_sphere_volumes_follow_the_front_and_end_at_the_whole_part() {
 }
 
 #[test]
+fn volumes_do_not_depend_on_where_a_front_or_a_part_lies_within_the_voxels() {
+    let (r, h) = (10.0, 0.2);
+    let exact_ball = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    for c in [DVec3::ZERO, DVec3::new(31.03, -47.01, 83.07)] {
+        let part = LevelSetGrid::sphere(c, r, h, 3.0).unwrap();
+        let whole = part.measure().unwrap().volume;
+        // levelSetMeasure: 3.4e-4 too large.
+        assert!(
+            ((whole - exact_ball) / exact_ball).abs() < 2e-5,
+            "{whole} vs {exact_ball}"
+        );
+        // Caps whose flat top sits anywhere within one voxel: levelSetMeasure's error swung
+        // from 0.11 to 0.28 % (0.65 to 1.9 mm³) over the voxel.
+        let errors: Vec<f64> = (0..=10)
+            .map(|i| {
+                let top = -5.0 + 0.02 * f64::from(i);
+                let mut state = BuildState::new(&part, Axis::Z).unwrap();
+                state.deposit_to(c.z + top).unwrap();
+                let v = state.partial().measure().unwrap().volume;
+                let hgt = top + r;
+                v - std::f64::consts::PI * hgt * hgt * (3.0 * r - hgt) / 3.0
+            })
+            .collect();
+        let (lo, hi) = errors
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), &e| (lo.min(e), hi.max(e)));
+        assert!(
+            hi - lo < 0.15 && hi.abs() < 0.8,
+            "cap volume errors {errors:?}"
+        );
+    }
+}
+
+#[test]
 fn layer_deposits_fill_interior_tiles_as_one_deposit_does() {
     // A box wide enough to hold tiles above the leaf level (128-voxel regions) inside: deposits
     // visit only the nodes of their slab, and must meet these tiles as they meet leaves.

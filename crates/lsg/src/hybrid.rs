@@ -517,7 +517,7 @@ pub fn cmd_remove(a: &RemoveArgs) -> CliResult<()> {
         eprintln!("lsg: warning: no move reached material");
     }
     say!(
-        "removed volume {removed:.4} mm3 (volume {before:.4} -> {after:.4} mm3 by levelSetMeasure)"
+        "removed volume {removed:.4} mm3 (volume {before:.4} -> {after:.4} mm3 by the grid's measure)"
     )?;
     if let Some(out) = &a.out {
         m.grid.write_vdb(out).map_err(lib)?;
