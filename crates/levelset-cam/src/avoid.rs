@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use crate::query::{check_move, check_pose, drop_cutter};
+use crate::query::{check_move, check_pose, drop_cutter, stepping};
 use crate::{CamError, CheckSettings, CuttingTool, DistanceField, Pose};
 
 /// How [`avoid`] lifts a path (world units).
@@ -98,8 +98,11 @@ pub fn avoid<F: DistanceField + ?Sized>(
         });
     };
     let a = first.axis;
+    // Whether a planned point stays is decided as the moves through it are checked: a pose
+    // that a move check cannot prove clear is lifted.
+    let pose_check = stepping(check);
     let lift = |p: DVec3| -> (DVec3, bool) {
-        if !check_pose(field, tool, &Pose { tip: p, axis: a }, check).collides {
+        if !check_pose(field, tool, &Pose { tip: p, axis: a }, &pose_check).collides {
             return (p, false);
         }
         let start = Pose {

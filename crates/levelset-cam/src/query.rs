@@ -305,8 +305,7 @@ fn body_bound<F: DistanceField + ?Sized>(
             if ev.certain < -tol {
                 return (worst.bound, true);
             }
-            // Verdict only (accuracy 1): proving the tolerance suffices.
-            let goal = if worst.bound < -tol || s.clearance_accuracy >= 1.0 {
+            let goal = if worst.bound < -tol {
                 -tol
             } else {
                 let est = ev.estimate.min(s.clearance_cap);
@@ -375,6 +374,16 @@ pub fn check_pose<F: DistanceField + ?Sized>(
     }
 }
 
+/// The settings of the pose checks that step a move or a trace: each step is the proven
+/// clearance, refined to within half, or the steps crawl. A pose that must agree with a move's
+/// verdict (where [`avoid`](crate::avoid) decides whether to lift) is checked with these too.
+pub(crate) fn stepping(s: &CheckSettings) -> CheckSettings {
+    CheckSettings {
+        clearance_accuracy: s.clearance_accuracy.min(0.5),
+        ..s.clone()
+    }
+}
+
 /// The answer for a straight move.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MoveVerdict {
@@ -404,10 +413,7 @@ pub fn check_move<F: DistanceField + ?Sized>(
 ) -> MoveVerdict {
     let d = to - from.tip;
     let len = d.length();
-    let s = &CheckSettings {
-        clearance_accuracy: s.clearance_accuracy.min(0.5),
-        ..s.clone()
-    };
+    let s = &stepping(s);
     let mut u = 0.0;
     let mut clearance = f64::INFINITY;
     for n in 1..=s.max_steps {
@@ -631,11 +637,7 @@ fn trace_body<F: DistanceField + ?Sized>(
     travel: f64,
     s: &CheckSettings,
 ) -> (f64, bool) {
-    // Steps are the proven clearance: refine it to within half, or the trace crawls.
-    let s = &CheckSettings {
-        clearance_accuracy: s.clearance_accuracy.min(0.5),
-        ..s.clone()
-    };
+    let s = &stepping(s);
     let mut t = 0.0;
     let mut clear = 0.0;
     for _ in 0..s.max_steps {
