@@ -407,3 +407,57 @@ fn removals_stay_removed_through_later_deposits_and_machine_the_base_too() {
     assert!((v - exact).abs() < 0.01 * exact, "{v} vs {exact}");
     assert!(state.base().is_some());
 }
+
+/// examples/partial_part's rounds 6 and 7 on spot, where avoided paths failed their re-check:
+/// a retract beside the built part whose holder cells a too-low distance bound could not
+/// clear, and planned points just inside the tolerance that the pose and move checks judged
+/// differently.
+#[test]
+fn avoided_paths_on_spot_as_it_is_built_re_check_clear() {
+    use levelset_grid::levelset_cam::analytic::{HalfSpace, Intersection};
+    use levelset_grid::levelset_cam::{self, AvoidSettings};
+    use levelset_grid::{BuildSettings, LayerPlan, PathSettings, Tool};
+    let Some(dir) = crate::common::models_dir() else {
+        return;
+    };
+    let spot = crate::common::MODELS
+        .iter()
+        .find(|m| m.file == "spot.obj")
+        .unwrap();
+    let mesh = crate::common::load(&dir, spot);
+    let t = tool("ball:6:30", Some("20:40"));
+    let grid = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.2)).unwrap();
+    let model = CollisionModel::for_tool(&mesh, &t, &CollisionSettings::new(0.2)).unwrap();
+    let mut state = BuildState::new(&grid, Axis::Z).unwrap();
+    let (z0, z1) = state.extent();
+    let check = CheckSettings::default();
+    let avoid = AvoidSettings::new(0.5, z1 + t.length() + 1.0);
+    let (lo, hi) = mesh.bbox();
+    let mut paths_checked = 0;
+    for round in [6, 7] {
+        state.deposit_to(z0 + 12.0 * f64::from(round)).unwrap();
+        let mut s = PathSettings::new(
+            Axis::Y,
+            LayerPlan::EveryNthPlane(10),
+            Tool::new(DVec3::Z, 80.0).unwrap(),
+        );
+        s.extent = Some((f64::from(lo.y), f64::from(hi.y)));
+        let built = Intersection(&model, HalfSpace::below_z(state.front()));
+        for p in state
+            .surface_paths(&s)
+            .unwrap()
+            .iter()
+            .flat_map(|l| &l.paths)
+            .filter(|p| p.points.len() > 1)
+        {
+            let a = levelset_cam::avoid(&built, &t, &p.points, DVec3::Z, &check, &avoid).unwrap();
+            assert!(
+                a.all_clear,
+                "round {round}: a path of {} points",
+                p.points.len()
+            );
+            paths_checked += 1;
+        }
+    }
+    assert!(paths_checked > 50, "{paths_checked} paths");
+}
