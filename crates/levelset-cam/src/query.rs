@@ -196,6 +196,7 @@ struct Evaluator<'a, F: ?Sized> {
     pose: &'a Pose,
     frame: (DVec3, DVec3),
     prims: &'a [RoundedCylinder],
+    /// The clearance beyond a cell's reach that is worth proving (passed on to the field).
     need: f64,
     /// The body's tolerance: cells whose bound is below −tol are open.
     tol: f64,
@@ -221,7 +222,9 @@ impl<F: DistanceField + ?Sized> Evaluator<'_, F> {
         }
         self.evaluated += 1;
         self.estimate = self.estimate.min(lo - offset);
-        if lo - offset < self.certain {
+        // The upper bound is at least the lower one: it can prove a collision only where the
+        // lower bound is below the tolerance.
+        if lo - offset < -self.tol && lo - offset < self.certain {
             self.certain = self.certain.min(self.field.upper_bound(p) - offset);
         }
         Cell {
@@ -276,6 +279,8 @@ fn body_bound<F: DistanceField + ?Sized>(
     tol: f64,
     s: &CheckSettings,
 ) -> (f64, bool) {
+    // Clearances are refined only when asked for; otherwise the verdict settles it.
+    let refine = s.clearance_accuracy < 1.0;
     CELLS.with(|cells| {
         let mut cells = cells.borrow_mut();
         cells.clear();
@@ -284,7 +289,11 @@ fn body_bound<F: DistanceField + ?Sized>(
             pose,
             frame: pose.frame(),
             prims,
-            need: s.clearance_cap,
+            need: if refine {
+                s.clearance_cap
+            } else {
+                tol.max(0.0)
+            },
             tol,
             exact: s.exact_near_contact,
             certain: f64::INFINITY,
@@ -305,7 +314,7 @@ fn body_bound<F: DistanceField + ?Sized>(
             if ev.certain < -tol {
                 return (worst.bound, true);
             }
-            let goal = if worst.bound < -tol {
+            let goal = if worst.bound < -tol || !refine {
                 -tol
             } else {
                 let est = ev.estimate.min(s.clearance_cap);

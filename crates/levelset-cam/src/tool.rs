@@ -299,8 +299,12 @@ impl Pose {
     /// The world point at axial position `t`, radius `rho` and angle `theta` of the tool frame
     /// (`u`, `v` span the plane normal to the axis).
     pub(crate) fn point(&self, frame: &(DVec3, DVec3), t: f64, rho: f64, theta: f64) -> DVec3 {
+        let on_axis = self.tip + self.axis * t;
+        if rho == 0.0 {
+            return on_axis;
+        }
         let (s, c) = theta.sin_cos();
-        self.tip + self.axis * t + (frame.0 * c + frame.1 * s) * rho
+        on_axis + (frame.0 * c + frame.1 * s) * rho
     }
 
     /// An orthonormal pair spanning the plane normal to the axis.
