@@ -4,9 +4,11 @@
 //! material is bounded by branch and bound over cells of each core cylinder (axial range ×
 //! radial range × angular sector): a cell whose centre c has distance lower bound `lo(c)`
 //! holds no point nearer to the material than `lo(c) − offset − radius(cell)`, since distances
-//! are 1-Lipschitz. The worst cell is split until the bound settles the question, so the
-//! answer is exact to the field's lower bounds and the stated tolerances, at a cost that grows
-//! only where the tool is near the part.
+//! are 1-Lipschitz. A core that is a segment (a ball cutter's) is split into stretches bounded
+//! from the values at their two ends instead (see `segment_bound`), which is far tighter
+//! along a shank that rises away from the surface. The worst cell is split until the bound
+//! settles the question, so the answer is exact to the field's lower bounds and the stated
+//! tolerances, at a cost that grows only where the tool is near the part.
 
 use std::cell::RefCell;
 use std::collections::BinaryHeap;
@@ -116,15 +118,25 @@ pub struct Verdict {
     pub part: Part,
 }
 
+/// The cross-section of a cell.
+#[derive(Debug, Clone, Copy)]
+enum Shape {
+    /// A radial range × an angular sector of a core cylinder.
+    Sector { r: (f64, f64), a: (f64, f64) },
+    /// A stretch of a core segment (a part whose core radius is 0), with lower bounds of the
+    /// unsigned distance at its two ends.
+    Segment { ends: (f64, f64) },
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Cell {
     t: (f64, f64),
-    r: (f64, f64),
-    a: (f64, f64),
+    shape: Shape,
     prim: usize,
     radius: f64,
     bound: f64,
-    /// Lower bound at the centre, less the offset: how near the material the centre is.
+    /// Lower bound at the centre (a segment: at its nearer end), less the offset: how near
+    /// the material the cell is.
     centre: f64,
     /// Whether the cell may still reach deeper than the tolerance.
     open: bool,
@@ -170,9 +182,6 @@ fn cell_geometry(t: (f64, f64), r: (f64, f64), a: (f64, f64)) -> ((f64, f64, f64
     let tm = 0.5 * (t.0 + t.1);
     let half_t = 0.5 * (t.1 - t.0);
     let da = a.1 - a.0;
-    if r.1 <= 0.0 {
-        return ((tm, 0.0, 0.0), half_t);
-    }
     if da >= std::f64::consts::PI - 1e-12 {
         // A half disc or more: the axis is as good a centre as any.
         return ((tm, 0.0, 0.0), half_t.hypot(r.1));
@@ -210,64 +219,123 @@ struct Evaluator<'a, F: ?Sized> {
 }
 
 impl<F: DistanceField + ?Sized> Evaluator<'_, F> {
-    fn cell(&mut self, prim: usize, t: (f64, f64), r: (f64, f64), a: (f64, f64)) -> Cell {
-        let ((tm, rm, am), radius) = cell_geometry(t, r, a);
-        let p = self.pose.point(&self.frame, tm, rm, am);
+    /// The field's lower bound at core point `p` of part `prim`, less the part's offset;
+    /// `reach` is how far from `p` the cell extends.
+    fn probe(&mut self, prim: usize, p: DVec3, reach: f64) -> f64 {
         let offset = self.prims[prim].offset;
-        let mut lo = self.field.lower_bound(p, offset + radius + self.need);
-        if self.exact && lo - offset - radius < 0.05 {
+        let mut lo = self.field.lower_bound(p, offset + reach + self.need);
+        if self.exact && lo - offset - reach < 0.05 {
             if let Some(x) = self.field.exact(p) {
                 lo = lo.max(x);
             }
         }
         self.evaluated += 1;
-        self.estimate = self.estimate.min(lo - offset);
+        let g = lo - offset;
+        self.estimate = self.estimate.min(g);
         // The upper bound is at least the lower one: it can prove a collision only where the
         // lower bound is below the tolerance.
-        if lo - offset < -self.tol && lo - offset < self.certain {
+        if g < -self.tol && g < self.certain {
             self.certain = self.certain.min(self.field.upper_bound(p) - offset);
         }
+        g
+    }
+
+    fn finish(
+        &self,
+        prim: usize,
+        t: (f64, f64),
+        shape: Shape,
+        radius: f64,
+        bound: f64,
+        centre: f64,
+    ) -> Cell {
         Cell {
             t,
-            r,
-            a,
+            shape,
             prim,
             radius,
-            bound: lo - offset - radius,
-            centre: lo - offset,
-            open: lo - offset - radius < -self.tol,
+            bound,
+            centre,
+            open: bound < -self.tol,
         }
     }
 
-    fn split(&mut self, c: &Cell) -> (Cell, Cell) {
+    fn sector(&mut self, prim: usize, t: (f64, f64), r: (f64, f64), a: (f64, f64)) -> Cell {
+        let ((tm, rm, am), radius) = cell_geometry(t, r, a);
+        let g = self.probe(prim, self.pose.point(&self.frame, tm, rm, am), radius);
+        self.finish(prim, t, Shape::Sector { r, a }, radius, g - radius, g)
+    }
+
+    /// A stretch of a core segment from the bounds at its ends (`probe` values).
+    fn segment(&self, prim: usize, t: (f64, f64), ends: (f64, f64)) -> Cell {
+        let offset = self.prims[prim].offset;
+        let d = ((ends.0 + offset).max(0.0), (ends.1 + offset).max(0.0));
+        let bound = segment_bound(d.0, d.1, t.1 - t.0) - offset;
+        let shape = Shape::Segment { ends: d };
+        self.finish(prim, t, shape, 0.5 * (t.1 - t.0), bound, ends.0.min(ends.1))
+    }
+
+    fn segment_end(&mut self, prim: usize, t: f64) -> f64 {
+        self.probe(prim, self.pose.point(&self.frame, t, 0.0, 0.0), 0.0)
+    }
+
+    /// Splits a cell in two (a disc or half disc into quadrants), pushing the parts.
+    fn split(&mut self, c: &Cell, cells: &mut BinaryHeap<Queued>) {
         let dt = c.t.1 - c.t.0;
-        let dr = c.r.1 - c.r.0;
-        let da = c.a.1 - c.a.0;
-        let arc = if da >= std::f64::consts::PI - 1e-12 {
-            f64::INFINITY
-        } else {
-            c.r.1 * da
+        let tm = 0.5 * (c.t.0 + c.t.1);
+        let mut push = |c: Cell| cells.push(Queued(c));
+        let (r, a) = match c.shape {
+            Shape::Segment { ends } => {
+                let offset = self.prims[c.prim].offset;
+                let m = self.segment_end(c.prim, tm);
+                let ends = (ends.0 - offset, ends.1 - offset);
+                push(self.segment(c.prim, (c.t.0, tm), (ends.0, m)));
+                push(self.segment(c.prim, (tm, c.t.1), (m, ends.1)));
+                return;
+            }
+            Shape::Sector { r, a } => (r, a),
         };
-        if c.r.1 > 0.0 && arc >= dt && arc >= dr {
-            let m = 0.5 * (c.a.0 + c.a.1);
-            (
-                self.cell(c.prim, c.t, c.r, (c.a.0, m)),
-                self.cell(c.prim, c.t, c.r, (m, c.a.1)),
-            )
-        } else if c.r.1 > 0.0 && dr >= dt {
-            let m = 0.5 * (c.r.0 + c.r.1);
-            (
-                self.cell(c.prim, c.t, (c.r.0, m), c.a),
-                self.cell(c.prim, c.t, (m, c.r.1), c.a),
-            )
+        let dr = r.1 - r.0;
+        let da = a.1 - a.0;
+        let quarter = std::f64::consts::FRAC_PI_2;
+        if da > quarter + 1e-12 && dt <= 2.0 * r.1 {
+            // A half disc or more is centred on the axis like the whole: halving it would
+            // not tighten the bound.
+            let n = (da / quarter).round() as usize;
+            for k in 0..n {
+                let a0 = a.0 + quarter * k as f64;
+                push(self.sector(c.prim, c.t, r, (a0, (a0 + quarter).min(a.1))));
+            }
+        } else if da <= quarter + 1e-12 && r.1 * da >= dt && r.1 * da >= dr {
+            let m = 0.5 * (a.0 + a.1);
+            push(self.sector(c.prim, c.t, r, (a.0, m)));
+            push(self.sector(c.prim, c.t, r, (m, a.1)));
+        } else if da <= quarter + 1e-12 && dr >= dt {
+            let m = 0.5 * (r.0 + r.1);
+            push(self.sector(c.prim, c.t, (r.0, m), a));
+            push(self.sector(c.prim, c.t, (m, r.1), a));
         } else {
-            let m = 0.5 * (c.t.0 + c.t.1);
-            (
-                self.cell(c.prim, (c.t.0, m), c.r, c.a),
-                self.cell(c.prim, (m, c.t.1), c.r, c.a),
-            )
+            push(self.sector(c.prim, (c.t.0, tm), r, a));
+            push(self.sector(c.prim, (tm, c.t.1), r, a));
         }
     }
+}
+
+/// A lower bound of the distance to the material along a segment of length `len`, from lower
+/// bounds `a` and `b` (≥ 0) at its ends. For the distance d to any closed set, d² − |x|² is
+/// concave (an infimum of affine functions of x), so at the fraction s of the segment
+/// d² ≥ (1 − s)·a² + s·b² − s(1 − s)·len²: a quadratic in s whose minimum is taken here. While
+/// b² ≥ a² + len² (a ball cutter's core rising from a surface not far from its normal) this is
+/// the nearer end's bound itself, however long the segment.
+fn segment_bound(a: f64, b: f64, len: f64) -> f64 {
+    let (a2, b2, l2) = (a * a, b * b, len * len);
+    if l2 <= 0.0 {
+        return a.min(b);
+    }
+    let s = ((a2 - b2 + l2) / (2.0 * l2)).clamp(0.0, 1.0);
+    ((1.0 - s) * a2 + s * b2 - s * (1.0 - s) * l2)
+        .max(0.0)
+        .sqrt()
 }
 
 /// Lower bound of the distance from the body parts `prims` to the material, and whether it
@@ -301,12 +369,21 @@ fn body_bound<F: DistanceField + ?Sized>(
             evaluated: 0,
         };
         for (i, p) in prims.iter().enumerate() {
-            let c = ev.cell(
-                i,
-                (p.t0, p.t1),
-                (0.0, p.core_radius),
-                (0.0, std::f64::consts::TAU),
-            );
+            let t = (p.t0, p.t1);
+            let c = if p.core_radius == 0.0 {
+                let e0 = ev.segment_end(i, p.t0);
+                let ends = (
+                    e0,
+                    if p.t1 > p.t0 {
+                        ev.segment_end(i, p.t1)
+                    } else {
+                        e0
+                    },
+                );
+                ev.segment(i, t, ends)
+            } else {
+                ev.sector(i, t, (0.0, p.core_radius), (0.0, std::f64::consts::TAU))
+            };
             cells.push(Queued(c));
         }
         loop {
@@ -327,9 +404,7 @@ fn body_bound<F: DistanceField + ?Sized>(
                 return (worst.bound, worst.bound < -tol);
             }
             cells.pop();
-            let (a, b) = ev.split(&worst);
-            cells.push(Queued(a));
-            cells.push(Queued(b));
+            ev.split(&worst, &mut cells);
         }
     })
 }
@@ -671,4 +746,40 @@ fn trace_body<F: DistanceField + ?Sized>(
         t = (t + lb).min(travel);
     }
     (clear, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The bound holds for the distance to any set: here a few points, with the exact
+        /// distances at the ends and the minimum along the segment sampled finely.
+        #[test]
+        fn segment_bound_is_below_the_distance_along_the_segment(
+            ends in prop::array::uniform2(prop::array::uniform3(-5.0f64..5.0)),
+            set in prop::collection::vec(prop::array::uniform3(-8.0f64..8.0), 1..6),
+        ) {
+            let (a, b) = (DVec3::from(ends[0]), DVec3::from(ends[1]));
+            let d = |x: DVec3| set.iter().map(|&q| (x - DVec3::from(q)).length()).fold(f64::INFINITY, f64::min);
+            let lowest = (0..=2000)
+                .map(|i| d(a.lerp(b, f64::from(i) / 2000.0)))
+                .fold(f64::INFINITY, f64::min);
+            let bound = segment_bound(d(a), d(b), (b - a).length());
+            prop_assert!(bound <= lowest + 1e-9, "bound {bound} above the sampled minimum {lowest}");
+        }
+    }
+
+    #[test]
+    fn segment_bound_is_exact_where_the_distance_grows_along_the_segment() {
+        // A ball cutter's core, its centre 3.05 above a plane: along the normal, and at 30°
+        // from it over 20 mm (the bound is the nearer end's while b² ≥ a² + len²).
+        let a = 3.05;
+        assert_eq!(segment_bound(a, a + 27.0, 27.0), a);
+        let len = 20.0;
+        assert_eq!(segment_bound(a, a + len * 30f64.to_radians().cos(), len), a);
+        // Parallel to the plane, the bound gives up what a point midway could hide.
+        assert!(segment_bound(1.0, 1.0, 2.0) == 0.0 && segment_bound(2.0, 2.0, 2.0) > 1.7);
+    }
 }
