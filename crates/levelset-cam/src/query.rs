@@ -598,7 +598,8 @@ pub fn drop_cutter<F: DistanceField + ?Sized>(
         ..s.clone()
     };
     let mut v = check_pose(field, tool, &at(t), &relaxed);
-    if v.collides && !relaxed.exact_near_contact {
+    // Exact distances can only rescue the cutter: a holder that collides is traced below.
+    if v.collides && v.part == Part::Cutter && !relaxed.exact_near_contact {
         relaxed.exact_near_contact = true;
         v = check_pose(field, tool, &at(t), &relaxed);
     }
@@ -712,7 +713,11 @@ fn settle<F: DistanceField + ?Sized>(
     lo
 }
 
-/// Traces body parts down the axis, each step the proven clearance of the whole.
+/// Traces body parts down the axis: the whole at the start, then each step the proven
+/// clearance of their leading faces. A rounded cylinder moving down its own axis by s sweeps
+/// only space within s of its lowest core disc grown by its offset (the rest of the swept
+/// volume is space the body held before), so from a clear start such a step is clear for the
+/// whole body.
 fn trace_body<F: DistanceField + ?Sized>(
     field: &F,
     start: &Pose,
@@ -722,6 +727,10 @@ fn trace_body<F: DistanceField + ?Sized>(
     s: &CheckSettings,
 ) -> (f64, bool) {
     let s = &stepping(s);
+    let faces: Vec<RoundedCylinder> = prims
+        .iter()
+        .map(|p| RoundedCylinder { t1: p.t0, ..*p })
+        .collect();
     let mut t = 0.0;
     let mut clear = 0.0;
     for _ in 0..s.max_steps {
@@ -729,7 +738,8 @@ fn trace_body<F: DistanceField + ?Sized>(
             tip: start.tip - start.axis * t,
             axis: start.axis,
         };
-        let (lb, hit) = body_bound(field, &pose, prims, tol, s);
+        let body = if t == 0.0 { prims } else { &faces };
+        let (lb, hit) = body_bound(field, &pose, body, tol, s);
         if hit {
             // Not provably clear here (a step of the proven clearance can land where the
             // bounds no longer decide): stop at the last pose that was.
