@@ -218,9 +218,20 @@ impl CollisionModel {
         settings: &CheckSettings,
     ) -> Result<Vec<Verdict>> {
         self.require_reach(tool)?;
-        in_batches(poses, 64, &settings.progress, |p| {
-            levelset_cam::check_pose(self, tool, p, settings)
-        })
+        // Poses near each other read the same voxels: checked in that order, they find them
+        // in cache.
+        let order = by_locality(poses.iter().map(|p| p.tip), 8.0 * self.fine.voxel_size());
+        let verdicts = in_batches(&order, 64, &settings.progress, |&i| {
+            levelset_cam::check_pose(self, tool, &poses[i], settings)
+        })?;
+        let mut out = vec![None; poses.len()];
+        for (&i, v) in order.iter().zip(verdicts) {
+            out[i] = Some(v);
+        }
+        Ok(out
+            .into_iter()
+            .map(|v| v.expect("every pose checked"))
+            .collect())
     }
 
     /// Checks straight moves `(from, to)` of the tip (axis fixed per move) in parallel,
@@ -291,6 +302,31 @@ impl CollisionModel {
     }
 }
 
+/// The indices of `points` in Morton order of the cells of size `cell` that hold them, so that
+/// points near each other come near each other in the order.
+fn by_locality(points: impl Iterator<Item = DVec3>, cell: f64) -> Vec<usize> {
+    // Spreads the low 21 bits of x to every third bit.
+    fn spread(x: u64) -> u64 {
+        let mut x = x & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f_0000_0000_ffff;
+        x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    }
+    let mut keyed: Vec<(u64, usize)> = points
+        .enumerate()
+        .map(|(i, p)| {
+            // Wrapping to 21 bits a coordinate only costs locality, never correctness.
+            let q = (p / cell).floor().as_i64vec3();
+            let key = spread(q.x as u64) | spread(q.y as u64) << 1 | spread(q.z as u64) << 2;
+            (key, i)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
 /// `f` over `items` in parallel, in chunks of `chunk` (one progress step and cancellation check
 /// each: per item, the shared counter would cost more than a quick query), in order.
 fn in_batches<T: Sync, R: Send>(
@@ -358,5 +394,30 @@ impl DistanceField for CollisionModel {
     fn exact(&self, p: DVec3) -> Option<f64> {
         let x = self.exact.as_ref()?;
         Some(x.distance(p).copysign(self.fine.estimate(p)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locality_order_is_a_permutation_that_keeps_cells_together() {
+        // Two cells' points interleaved, and a far point first.
+        let pts = [
+            DVec3::splat(1e7),
+            DVec3::new(0.1, 0.2, 0.3),
+            DVec3::new(5.1, 0.2, 0.3),
+            DVec3::new(0.4, 0.5, 0.6),
+            DVec3::new(5.4, 0.5, 0.6),
+            DVec3::new(-3.0, 0.5, 0.6),
+        ];
+        let order = by_locality(pts.iter().copied(), 1.0);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..pts.len()).collect::<Vec<_>>());
+        let at = |i: usize| order.iter().position(|&j| j == i).unwrap();
+        assert_eq!(at(1).abs_diff(at(3)), 1);
+        assert_eq!(at(2).abs_diff(at(4)), 1);
     }
 }
