@@ -31,11 +31,12 @@ fn mesh(file: &str, scale: f32) -> Option<TriangleMesh> {
     })
 }
 
-/// Poses like the checker's: random xy over the part, the tip dropped to contact, then moved
-/// ±0.05 mm along the axis; half with axes tilted up to 30°.
+/// Poses like the checker's (`check.py poses`): random xy over the part, the cutter (not the
+/// holder) dropped to contact, then moved ±0.05 mm along the axis; half with axes tilted up to
+/// 30°.
 fn near_contact_poses(
     model: &CollisionModel,
-    tool: &CuttingTool,
+    cutter: &CuttingTool,
     m: &TriangleMesh,
     n: usize,
 ) -> Vec<Pose> {
@@ -46,7 +47,7 @@ fn near_contact_poses(
         .map(|_| DVec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y)))
         .collect();
     let s = CheckSettings::default();
-    let drops = model.drop(tool, &xy, hi.z + 1.0, lo.z, &s).unwrap();
+    let drops = model.drop(cutter, &xy, hi.z + 1.0, lo.z, &s).unwrap();
     drops
         .iter()
         .map(|d| {
@@ -73,7 +74,7 @@ fn bench(c: &mut Criterion) {
             continue;
         };
         let model = CollisionModel::for_tool(&m, &tool, &CollisionSettings::new(0.2)).unwrap();
-        let poses = near_contact_poses(&model, &tool, &m, 100_000);
+        let poses = near_contact_poses(&model, &cutter, &m, 100_000);
         let mut g = c.benchmark_group(format!("hybrid/{file}"));
         g.sample_size(10).measurement_time(Duration::from_secs(4));
         g.throughput(Throughput::Elements(poses.len() as u64));
