@@ -393,7 +393,11 @@ impl DistanceField for CollisionModel {
     /// (the sign from the grid).
     fn exact(&self, p: DVec3) -> Option<f64> {
         let x = self.exact.as_ref()?;
-        Some(x.distance(p).copysign(self.fine.estimate(p)))
+        // The fine volume's upper bound limits the search; where it does not hold (a point
+        // inside, or beyond the band) the full search answers.
+        let ub = self.fine.upper_bound(p).abs() + 1e-4;
+        let d = x.distance_within(p, ub).unwrap_or_else(|| x.distance(p));
+        Some(d.copysign(self.fine.estimate(p)))
     }
 }
 

@@ -45,4 +45,13 @@ impl ExactDistance {
         self.mesh
             .distance_to_local_point(Vector::new(p.x, p.y, p.z), false)
     }
+
+    /// The distance from `p` to the nearest triangle if it is at most `max`, world units. A
+    /// bound on the answer lets the search skip the parts of the mesh beyond it from the start.
+    pub fn distance_within(&self, p: DVec3, max: f64) -> Option<f64> {
+        let q = Vector::new(p.x, p.y, p.z);
+        self.mesh
+            .project_local_point_with_max_dist(q, false, max)
+            .map(|proj| (proj.point - q).length())
+    }
 }

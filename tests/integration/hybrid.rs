@@ -260,6 +260,34 @@ fn distance_volume_samples_are_the_grids_bit_for_bit() {
 }
 
 #[test]
+fn exact_distances_within_a_bound_are_the_full_searchs() {
+    use levelset_grid::ExactDistance;
+    let mesh = TriangleMesh::cylinder(Vec3::ZERO, 10.0, 10.0, 64).unwrap();
+    let exact = ExactDistance::new(&mesh).unwrap();
+    for i in 0..2_000 {
+        let t = f64::from(i);
+        let p = DVec3::new(
+            14.0 * (t * 0.37).sin(),
+            14.0 * (t * 0.61).cos(),
+            5.0 + 8.0 * (t * 0.11).sin(),
+        );
+        let d = exact.distance(p);
+        let within = exact.distance_within(p, d * (1.0 + 1e-9) + 1e-12);
+        assert!(
+            within.is_some_and(|w| (w - d).abs() < 1e-9),
+            "{within:?} vs {d} at {p}"
+        );
+        if d > 1e-6 {
+            assert_eq!(
+                exact.distance_within(p, 0.99 * d),
+                None,
+                "beyond the bound at {p}"
+            );
+        }
+    }
+}
+
+#[test]
 fn distance_volume_bounds_hold_and_stay_within_two_voxels_near_the_surface() {
     use levelset_grid::levelset_cam::DistanceField;
     use levelset_grid::DistanceVolume;

@@ -648,10 +648,12 @@ fn trace_sphere<F: DistanceField + ?Sized>(
             // The bound is pessimistic where the field is nearly planar (beside a wall): go on
             // by the field's estimate while it says there is room, penetrating by at most its
             // interpolation error.
-            let est = field.exact(c).unwrap_or_else(|| field.estimate(c)) - ball.offset;
+            let gap = field.exact(c).map(|d| d - ball.offset);
+            let est = gap.unwrap_or_else(|| field.estimate(c) - ball.offset);
             stalled += 1;
             if est <= 2.0 * s.drop_tolerance || stalled > s.max_stalled_steps {
-                return (settle(field, centre, a, ball.offset, t, travel, s), true);
+                let stop = Stop { t, gap, travel };
+                return (settle(field, centre, a, ball.offset, &stop, s), true);
             }
             step = est - s.drop_tolerance;
         }
@@ -661,6 +663,14 @@ fn trace_sphere<F: DistanceField + ?Sized>(
         t += step;
     }
     (t, true)
+}
+
+/// Where a sphere's trace stopped: the parameter, the exact clearance there (where the field
+/// has exact distances) and the travel allowed.
+struct Stop {
+    t: f64,
+    gap: Option<f64>,
+    travel: f64,
 }
 
 /// Lowers a sphere that stopped within the drop tolerance of the surface onto it, where the
@@ -673,12 +683,12 @@ fn settle<F: DistanceField + ?Sized>(
     centre: DVec3,
     a: DVec3,
     offset: f64,
-    t: f64,
-    travel: f64,
+    stop: &Stop,
     s: &CheckSettings,
 ) -> f64 {
+    let &Stop { t, gap: g0, travel } = stop;
     let gap = |t: f64| field.exact(centre - a * t).map(|d| d - offset);
-    let Some(g0) = gap(t) else { return t };
+    let Some(g0) = g0 else { return t };
     let c = centre - a * t;
     let e = 0.02;
     let grad = DVec3::new(
