@@ -388,6 +388,15 @@ impl DistanceField for CollisionModel {
         }
     }
 
+    fn gradient(&self, p: DVec3) -> DVec3 {
+        // Zero where the fine volume is constant: beyond its band.
+        let g = self.fine.gradient(p);
+        match &self.coarse {
+            Some(c) if g == DVec3::ZERO => c.gradient(p),
+            _ => g,
+        }
+    }
+
     /// Where two faces meet, trilinear interpolation underestimates the distance, and a tool
     /// sliding past an edge would stop early: a model built from a mesh answers exactly there
     /// (the sign from the grid).

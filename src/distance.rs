@@ -310,6 +310,24 @@ impl DistanceField for DistanceVolume {
         self.sample(p)
     }
 
+    /// The trilinear interpolant's own gradient: one look-up instead of six samples.
+    fn gradient(&self, p: DVec3) -> DVec3 {
+        let Some((f, v)) = self.corners(self.index(p)) else {
+            return DVec3::ZERO;
+        };
+        let v = v.map(|a| a.map(|b| b.map(f64::from)));
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        // Along each axis: the difference of the two opposite faces, interpolated over them.
+        let face = |g: &dyn Fn(usize, usize, usize) -> f64, u: f64, w: f64| {
+            let dx = |i: usize, j: usize| g(1, i, j) - g(0, i, j);
+            lerp(lerp(dx(0, 0), dx(0, 1), w), lerp(dx(1, 0), dx(1, 1), w), u)
+        };
+        let gx = face(&|k, i, j| v[k][i][j], f.y, f.z);
+        let gy = face(&|k, i, j| v[i][k][j], f.x, f.z);
+        let gz = face(&|k, i, j| v[i][j][k], f.x, f.y);
+        DVec3::new(gx, gy, gz) / self.h
+    }
+
     fn upper_bound(&self, p: DVec3) -> f64 {
         let Some((f, v)) = self.corners(self.index(p)) else {
             return f64::INFINITY;

@@ -260,6 +260,34 @@ fn distance_volume_samples_are_the_grids_bit_for_bit() {
 }
 
 #[test]
+fn distance_volume_gradients_are_the_interpolants() {
+    use levelset_grid::levelset_cam::DistanceField;
+    use levelset_grid::DistanceVolume;
+    let (c, r, h) = (DVec3::new(0.3, -0.2, 0.1), 4.0, 0.1);
+    let v = DistanceVolume::new(&LevelSetGrid::sphere(c, r, h, 3.0).unwrap()).unwrap();
+    for i in 0..5_000 {
+        let t = f64::from(i);
+        let dir = DVec3::new((t * 0.7).cos(), (t * 0.7).sin(), (t * 0.013).cos()).normalize();
+        let p = c + dir * (r - 0.2 + 0.4 * (t * 0.37).fract());
+        // Central differences well inside the voxel the point lies in (on a voxel's face the
+        // interpolant has two one-sided gradients).
+        let f = (p / h).fract_gl();
+        if f.min_element() < 0.01 || f.max_element() > 0.99 {
+            continue;
+        }
+        let e = 1e-3 * h;
+        let d = |u: DVec3| (v.sample(p + u * e) - v.sample(p - u * e)) / (2.0 * e);
+        let numeric = DVec3::new(d(DVec3::X), d(DVec3::Y), d(DVec3::Z));
+        let g = v.gradient(p);
+        assert!((g - numeric).length() < 1e-2, "{g} vs {numeric} at {p}");
+        assert!(
+            (g.normalize() - dir).length() < 0.05,
+            "{g} not along the normal {dir}"
+        );
+    }
+}
+
+#[test]
 fn exact_distances_within_a_bound_are_the_full_searchs() {
     use levelset_grid::ExactDistance;
     let mesh = TriangleMesh::cylinder(Vec3::ZERO, 10.0, 10.0, 64).unwrap();

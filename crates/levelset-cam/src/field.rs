@@ -29,6 +29,14 @@ pub trait DistanceField: Sync {
     fn exact(&self, _p: DVec3) -> Option<f64> {
         None
     }
+
+    /// The gradient of the estimate at `p` (not normalised), used only to judge a surface's
+    /// slope. Defaults to central differences of [`estimate`](Self::estimate) over 0.02.
+    fn gradient(&self, p: DVec3) -> DVec3 {
+        let e = 0.02;
+        let d = |v: DVec3| self.estimate(p + v * e) - self.estimate(p - v * e);
+        DVec3::new(d(DVec3::X), d(DVec3::Y), d(DVec3::Z)) / (2.0 * e)
+    }
 }
 
 impl<F: DistanceField + ?Sized> DistanceField for &F {
@@ -43,5 +51,8 @@ impl<F: DistanceField + ?Sized> DistanceField for &F {
     }
     fn exact(&self, p: DVec3) -> Option<f64> {
         (**self).exact(p)
+    }
+    fn gradient(&self, p: DVec3) -> DVec3 {
+        (**self).gradient(p)
     }
 }

@@ -689,35 +689,49 @@ fn settle<F: DistanceField + ?Sized>(
     let &Stop { t, gap: g0, travel } = stop;
     let gap = |t: f64| field.exact(centre - a * t).map(|d| d - offset);
     let Some(g0) = g0 else { return t };
-    let c = centre - a * t;
-    let e = 0.02;
-    let grad = DVec3::new(
-        field.estimate(c + DVec3::X * e) - field.estimate(c - DVec3::X * e),
-        field.estimate(c + DVec3::Y * e) - field.estimate(c - DVec3::Y * e),
-        field.estimate(c + DVec3::Z * e) - field.estimate(c - DVec3::Z * e),
-    );
-    let cos = grad.normalize_or_zero().dot(a).abs();
+    let cos = field
+        .gradient(centre - a * t)
+        .normalize_or_zero()
+        .dot(a)
+        .abs();
     // Nearly level: the stop is within twice the tolerance of the contact already.
     if g0 < 0.0 || cos > 0.5 {
         return t;
     }
-    let mut lo = t;
+    let (mut lo, mut g_lo) = (t, g0);
     let mut hi = (t + (g0 + s.drop_tolerance) / cos.max(0.02)).min(travel);
-    match gap(hi) {
+    let mut g_hi = match gap(hi) {
         Some(g) if g >= 0.0 => return hi,
         None => return t,
-        _ => {}
-    }
+        Some(g) => g,
+    };
     // To a tenth of the drop tolerance: the result then sits at most that much above the
-    // contact, well inside what the tolerance already allows.
+    // contact, well inside what the tolerance already allows. Near the contact the clearance
+    // is nearly linear along the axis, so the bracket shrinks by false position (Illinois:
+    // an end kept twice has its value halved), each point at least 0.45 of that tenth inside
+    // the bracket so that one landing just short of the contact closes it with the next.
+    let close = 0.1 * s.drop_tolerance;
+    let mut kept = 0i32;
     for _ in 0..12 {
-        if hi - lo <= 0.1 * s.drop_tolerance {
+        if hi - lo <= close {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        match gap(mid) {
-            Some(g) if g >= 0.0 => lo = mid,
-            _ => hi = mid,
+        let m = (lo + (hi - lo) * g_lo / (g_lo - g_hi)).clamp(lo + 0.45 * close, hi - 0.45 * close);
+        match gap(m) {
+            Some(g) if g >= 0.0 => {
+                (lo, g_lo) = (m, g);
+                kept = kept.min(0) - 1;
+                if kept <= -2 {
+                    g_hi *= 0.5;
+                }
+            }
+            g => {
+                (hi, g_hi) = (m, g.unwrap_or(g_hi));
+                kept = kept.max(0) + 1;
+                if kept >= 2 {
+                    g_lo *= 0.5;
+                }
+            }
         }
     }
     lo
