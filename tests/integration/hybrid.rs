@@ -517,3 +517,38 @@ fn avoided_paths_on_spot_as_it_is_built_re_check_clear() {
     }
     assert!(paths_checked > 50, "{paths_checked} paths");
 }
+
+#[test]
+fn a_line_across_spot_is_avoided_with_the_holder_and_re_checks_clear() {
+    use levelset_grid::levelset_cam::{self, AvoidSettings};
+    let Some(dir) = crate::common::models_dir() else {
+        return;
+    };
+    let spot = crate::common::MODELS
+        .iter()
+        .find(|m| m.file == "spot.obj")
+        .unwrap();
+    let mesh = crate::common::load(&dir, spot);
+    let t = tool("ball:6:30", Some("20:40"));
+    let model = CollisionModel::for_tool(&mesh, &t, &CollisionSettings::new(0.2)).unwrap();
+    let (lo, hi) = mesh.bbox();
+    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+    // Through the body at 30 % of its height: the holder meets the back where the cutter is
+    // lifted over it, so lifts follow holder-aware drops.
+    let (y, z) = (0.5 * (lo.y + hi.y), lo.z + 0.3 * (hi.z - lo.z));
+    let path: Vec<DVec3> = (0..)
+        .map(|i| lo.x - 10.0 + f64::from(i))
+        .take_while(|&x| x <= hi.x + 10.0)
+        .map(|x| DVec3::new(x, y, z))
+        .collect();
+    let s = AvoidSettings::new(0.5, hi.z + t.length() + 1.0);
+    let a =
+        levelset_cam::avoid(&model, &t, &path, DVec3::Z, &CheckSettings::default(), &s).unwrap();
+    assert!(a.colliding_moves > 10 && a.lifted.iter().any(|&l| l));
+    assert!(
+        a.all_clear && a.retracts == 0,
+        "{} retracts, clear {}",
+        a.retracts,
+        a.all_clear
+    );
+}

@@ -741,7 +741,9 @@ fn settle<F: DistanceField + ?Sized>(
 /// clearance of their leading faces. A rounded cylinder moving down its own axis by s sweeps
 /// only space within s of its lowest core disc grown by its offset (the rest of the swept
 /// volume is space the body held before), so from a clear start such a step is clear for the
-/// whole body.
+/// whole body. Where the faces stop, the whole body is checked as a pose check would check
+/// it, and the stop backs up (by growing steps) to where that check proves it clear: a drop's
+/// result then passes the pose and move checks that follow it.
 fn trace_body<F: DistanceField + ?Sized>(
     field: &F,
     start: &Pose,
@@ -751,35 +753,45 @@ fn trace_body<F: DistanceField + ?Sized>(
     s: &CheckSettings,
 ) -> (f64, bool) {
     let s = &stepping(s);
+    let at = |t: f64| Pose {
+        tip: start.tip - start.axis * t,
+        axis: start.axis,
+    };
+    if body_bound(field, &at(0.0), prims, tol, s).1 {
+        return (0.0, true);
+    }
     let faces: Vec<RoundedCylinder> = prims
         .iter()
         .map(|p| RoundedCylinder { t1: p.t0, ..*p })
         .collect();
-    let mut t = 0.0;
-    let mut clear = 0.0;
+    let (mut t, mut clear) = (0.0, 0.0);
+    let mut stop = None;
     for _ in 0..s.max_steps {
-        let pose = Pose {
-            tip: start.tip - start.axis * t,
-            axis: start.axis,
-        };
-        let body = if t == 0.0 { prims } else { &faces };
-        let (lb, hit) = body_bound(field, &pose, body, tol, s);
+        let (lb, hit) = body_bound(field, &at(t), &faces, tol, s);
         if hit {
             // Not provably clear here (a step of the proven clearance can land where the
             // bounds no longer decide): stop at the last pose that was.
-            return (clear, true);
+            stop = Some(clear);
+            break;
         }
         clear = t;
         if t >= travel {
             return (travel, false);
         }
         if lb <= s.drop_tolerance {
-            return (t, true);
+            stop = Some(t);
+            break;
         }
         // The end of the travel is checked too before it is reported clear.
         t = (t + lb).min(travel);
     }
-    (clear, true)
+    let mut t = stop.unwrap_or(clear);
+    let mut back = 4.0 * s.drop_tolerance;
+    while t > 0.0 && body_bound(field, &at(t), prims, tol, s).1 {
+        t = (t - back).max(0.0);
+        back *= 2.0;
+    }
+    (t, true)
 }
 
 #[cfg(test)]
