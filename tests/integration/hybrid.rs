@@ -464,6 +464,19 @@ fn removals_stay_removed_through_later_deposits_and_machine_the_base_too() {
     assert!(state.base().is_some());
 }
 
+/// spot (from LSG_MODELS, as MODELS scales it) and its collision model for `t` at 0.2 mm;
+/// `None` without the models.
+fn spot_for(t: &CuttingTool) -> Option<(TriangleMesh, CollisionModel)> {
+    let dir = crate::common::models_dir()?;
+    let spot = crate::common::MODELS
+        .iter()
+        .find(|m| m.file == "spot.obj")
+        .unwrap();
+    let mesh = crate::common::load(&dir, spot);
+    let model = CollisionModel::for_tool(&mesh, t, &CollisionSettings::new(0.2)).unwrap();
+    Some((mesh, model))
+}
+
 /// examples/partial_part's rounds 6 and 7 on spot, where avoided paths failed their re-check:
 /// a retract beside the built part whose holder cells a too-low distance bound could not
 /// clear, and planned points just inside the tolerance that the pose and move checks judged
@@ -473,17 +486,11 @@ fn avoided_paths_on_spot_as_it_is_built_re_check_clear() {
     use levelset_grid::levelset_cam::analytic::{HalfSpace, Intersection};
     use levelset_grid::levelset_cam::{self, AvoidSettings};
     use levelset_grid::{BuildSettings, LayerPlan, PathSettings, Tool};
-    let Some(dir) = crate::common::models_dir() else {
+    let t = tool("ball:6:30", Some("20:40"));
+    let Some((mesh, model)) = spot_for(&t) else {
         return;
     };
-    let spot = crate::common::MODELS
-        .iter()
-        .find(|m| m.file == "spot.obj")
-        .unwrap();
-    let mesh = crate::common::load(&dir, spot);
-    let t = tool("ball:6:30", Some("20:40"));
     let grid = LevelSetGrid::from_mesh(&mesh, &BuildSettings::new(0.2)).unwrap();
-    let model = CollisionModel::for_tool(&mesh, &t, &CollisionSettings::new(0.2)).unwrap();
     let mut state = BuildState::new(&grid, Axis::Z).unwrap();
     let (z0, z1) = state.extent();
     let check = CheckSettings::default();
@@ -521,16 +528,10 @@ fn avoided_paths_on_spot_as_it_is_built_re_check_clear() {
 #[test]
 fn a_line_across_spot_is_avoided_with_the_holder_and_re_checks_clear() {
     use levelset_grid::levelset_cam::{self, AvoidSettings};
-    let Some(dir) = crate::common::models_dir() else {
+    let t = tool("ball:6:30", Some("20:40"));
+    let Some((mesh, model)) = spot_for(&t) else {
         return;
     };
-    let spot = crate::common::MODELS
-        .iter()
-        .find(|m| m.file == "spot.obj")
-        .unwrap();
-    let mesh = crate::common::load(&dir, spot);
-    let t = tool("ball:6:30", Some("20:40"));
-    let model = CollisionModel::for_tool(&mesh, &t, &CollisionSettings::new(0.2)).unwrap();
     let (lo, hi) = mesh.bbox();
     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
     // Through the body at 30 % of its height: the holder meets the back where the cutter is
