@@ -675,9 +675,9 @@ struct Stop {
 
 /// Lowers a sphere that stopped within the drop tolerance of the surface onto it, where the
 /// field has exact distances: on a slope, stopping at a normal distance ε leaves it ε / cos
-/// above the contact along the axis. Bisects the exact clearance between `t` and one step past
-/// ε / cos (the slope from the field's gradient) to a tenth of the drop tolerance, and returns
-/// the lowest clear parameter found.
+/// above the contact along the axis. Brackets the contact by the exact clearance between `t`
+/// and one step past ε / cos (the slope from the field's gradient), closes the bracket to a
+/// tenth of the drop tolerance, and returns the lowest clear parameter found.
 fn settle<F: DistanceField + ?Sized>(
     field: &F,
     centre: DVec3,
