@@ -145,49 +145,87 @@ void export_tiles(const Grid &g, rust::Slice<Tile> out) {
     require(n == out.size(), "tile export size");
 }
 
-// The area as OpenVDB's levelSetMeasure sums it (a Dirac delta 3 voxels wide times |∇φ|). The
-// volume as the matching smeared Heaviside summed over the voxels, not as levelSetMeasure's
-// divergence sum of x·∇φ: that sum's first moment is off by up to 0.04 voxels for a plane at most
-// offsets within a voxel, and x grows with the distance from the index origin, so a build front's
-// volume swung by a percent as the front moved within a voxel. The Heaviside's sum is exact for a
-// plane at any offset; on a curved surface it exceeds the volume by the delta's second moment
-// times the total mean curvature, which is subtracted.
+namespace {
+// Smeared Heavisides of a raised-cosine delta (1 + cos(πx/w)) / 2w of half width w voxels. For
+// w a multiple of 1/2 its shifts by whole voxels sum to 1 (its Fourier transform vanishes at
+// the nonzero integers), so the Heaviside summed over voxel centres gives an axis-aligned
+// plane's volume exactly at any offset.
+constexpr double kWidths[] = {1.0, 1.5, 2.0, 3.0};
+constexpr int kKernels = 4;
+
+// How much of a voxel at signed distance x (voxel units) lies outside, by the kernel of half
+// width w.
+double outside(double x, double w) {
+    if (x <= -w) return 0.0;
+    if (x >= w) return 1.0;
+    const double pi = openvdb::math::pi<double>();
+    return (x + w) / (2.0 * w) + std::sin(pi * x / w) / (2.0 * pi);
+}
+
+// The delta's second moment, voxels².
+double second_moment(double w) {
+    const double pi = openvdb::math::pi<double>();
+    return w * w * (1.0 / 3.0 - 2.0 / (pi * pi));
+}
+
+// The voxels inside from the sums of each kernel's Heaviside: by the widest pair whose second
+// moments cancel that a band of `band` voxels holds (how far the grid's distances are exact),
+// else by the one kernel it holds.
+double inside_voxels(const double (&sums)[kKernels], double band) {
+    const auto pair = [&](int i, int j) {
+        const double mi = second_moment(kWidths[i]), mj = second_moment(kWidths[j]);
+        return (mj * sums[i] - mi * sums[j]) / (mj - mi);
+    };
+    const double eps = 1e-6;
+    if (band + eps >= kWidths[3]) return pair(1, 3);
+    if (band + eps >= kWidths[2]) return pair(0, 2);
+    return band + eps >= kWidths[1] ? sums[1] : sums[0];
+}
+}  // namespace
+
+// The area as OpenVDB's levelSetMeasure sums it (a Dirac delta 3 voxels wide times |∇φ|).
+//
+// The volume sums a smeared Heaviside over the voxels, not levelSetMeasure's divergence sum of
+// x·∇φ: that sum's first moment is off by up to 0.04 voxels for a plane at most offsets within a
+// voxel, and x grows with the distance from the index origin, so a build front's volume swung by
+// a percent as the front moved within a voxel. A Heaviside of a symmetric delta over a signed
+// distance exceeds the volume by the delta's second moment times the total mean curvature
+// (Steiner: the volume within t of the surface grows as A·t + M·t² + …), and at a sharp edge by
+// a second moment times a term that differs inside (sharp offsets) from outside (rounded ones),
+// which no curvature estimate catches. So the volume combines two kernels, of half widths w₁ <
+// w₂, with weights that sum to 1 and cancel the second moment: curved faces and edges then
+// carry no bias to second order, and planes stay exact. The widest pair that the grid's exact
+// band covers on both sides is used (beyond it a voxel reads ±background, not its distance).
 Measure measure(const Grid &g) {
     const FloatGrid &grid = G(g);
     openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.tree());
     const size_t count = leaves.leafCount();
     struct Sums {
-        double area = 0.0, inside = 0.0, curvature = 0.0;
+        double area = 0.0, inside[kKernels] = {}, deepest = 0.0;
+        bool band_ends = false;  // an inactive voxel inside
     };
     std::vector<Sums> sums(count);
     const double dx = grid.voxelSize()[0];
     const openvdb::tools::DiracDelta<double> delta(1.5);  // in voxel units, as levelSetMeasure
-    const double pi = openvdb::math::pi<double>();
-    // The integral of that delta up to x (voxel units): how much of a voxel is outside.
-    const auto outside = [&](double x) {
-        if (x <= -1.5) return 0.0;
-        if (x >= 1.5) return 1.0;
-        return (x + 1.5) / 3.0 + std::sin(2.0 * pi * x / 3.0) / (2.0 * pi);
-    };
     tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 16), [&](const auto &r) {
-        openvdb::math::CurvatureStencil<FloatGrid, false> stencil(grid);
+        openvdb::math::GradStencil<FloatGrid, false> stencil(grid);
         for (size_t n = r.begin(); n < r.end(); ++n) {
             Sums &s = sums[n];
             for (auto it = leaves.leaf(n).cbeginValueAll(); it; ++it) {
                 const double x = double(*it) / dx;
                 if (!it.isValueOn()) {
-                    s.inside += x < 0.0 ? 1.0 : 0.0;
+                    if (x < 0.0) {
+                        for (double &v : s.inside) v += 1.0;
+                        s.band_ends = true;
+                    }
                     continue;
                 }
-                s.inside += 1.0 - outside(x);
+                s.deepest = std::max(s.deepest, -x);
+                for (int k = 0; k < kKernels; ++k) s.inside[k] += 1.0 - outside(x, kWidths[k]);
                 const double dd = delta(x);
                 if (dd <= 0.0) continue;
                 stencil.moveTo(it);
-                float mean = 0.0f, gauss = 0.0f;
-                stencil.curvatures(mean, gauss);
-                const double da = dd * Vec3d(stencil.gradient()).length();
-                s.area += da;
-                s.curvature += da * double(mean);
+                s.area += dd * Vec3d(stencil.gradient()).length();
             }
         }
     });
@@ -195,18 +233,26 @@ Measure measure(const Grid &g) {
     Sums total;
     for (const Sums &s : sums) {
         total.area += s.area;
-        total.inside += s.inside;
-        total.curvature += s.curvature;
+        for (int k = 0; k < kKernels; ++k) total.inside[k] += s.inside[k];
+        total.deepest = std::max(total.deepest, s.deepest);
+        total.band_ends = total.band_ends || s.band_ends;
     }
     // Tiles inside: the interior above the leaf level.
+    double tiles_inside = 0.0;
     auto tiles = grid.tree().cbeginValueAll();
     tiles.setMaxDepth(grid.tree().treeDepth() - 2);
     for (; tiles; ++tiles)
-        if (tiles.isTileValue() && *tiles < 0.0f) total.inside += double(tiles.getVoxelCount());
-    const double second_moment = 2.25 * (1.0 / 3.0 - 2.0 / (pi * pi));  // voxels²
+        if (tiles.isTileValue() && *tiles < 0.0f) tiles_inside += double(tiles.getVoxelCount());
+    // How far the distances are exact: outside, the background; inside, where the band ends
+    // before the interior does, the band's width w. A band w voxels wide holds voxels at depths
+    // from w − 1 to below w (a face through voxel centres puts the deepest at exactly 2 in a
+    // 3-voxel band).
+    double band = double(grid.background()) / dx;
+    if (total.band_ends || tiles_inside > 0.0)
+        band = std::min(band, std::floor(total.deepest + 1e-6) + 1.0);
+    const double inside = inside_voxels(total.inside, band);
     const double area = total.area * dx * dx;
-    const double mean_curvature = total.curvature * dx * dx;  // ∫ H dA, world units
-    const double volume = total.inside * dx * dx * dx - second_moment * dx * dx * mean_curvature;
+    const double volume = (inside + tiles_inside) * dx * dx * dx;
     return Measure{area, volume};
 }
 

@@ -491,10 +491,15 @@ impl LevelSetGrid {
     }
 
     /// Area (world units²) and enclosed volume (world units³) of the zero surface. The area is
-    /// OpenVDB's levelSetMeasure (a smeared Dirac delta over the narrow band); the volume sums
-    /// the matching smeared Heaviside over the voxels, less its curvature bias, instead of
-    /// levelSetMeasure's divergence sum, whose error on a flat face depends on where the face
-    /// lies within a voxel (a build front's volume swung by a percent as it rose).
+    /// OpenVDB's levelSetMeasure (a smeared Dirac delta over the narrow band). The volume sums
+    /// smeared Heavisides over the voxels instead of levelSetMeasure's divergence sum, whose
+    /// error on a flat face depends on where the face lies within a voxel (a build front's
+    /// volume swung by a percent as it rose): two kernels, 3 and 6 voxels wide, weighted so
+    /// that their second moments cancel. A single kernel's sum exceeds the volume by its second
+    /// moment times the total mean curvature, and at a sharp edge by more than a curvature
+    /// estimate catches; the pair leaves neither bias, and flat faces exact. A band narrower
+    /// than 3 voxels gets kernels 2 and 4 voxels wide (under 2 voxels, one kernel as wide as
+    /// the band). Parts or layers thinner than 6 voxels read up to 0.06 voxels too thin.
     ///
     /// # Errors
     /// [`Error::OpenVdb`] if OpenVDB rejects the grid (not a level set).

@@ -76,6 +76,34 @@ fn volumes_do_not_depend_on_where_a_front_or_a_part_lies_within_the_voxels() {
 }
 
 #[test]
+fn volumes_of_parts_with_sharp_edges_carry_no_edge_bias() {
+    // Cylinders from meshes: each has two sharp 90° rims. A single smeared Heaviside less a
+    // curvature estimate read them 0.02–0.05 % too large (the bias grew with the rims' length).
+    let h = 0.2;
+    for (r, offset) in [(2.0f32, 0.0f32), (2.0, 0.091), (4.0, 0.037), (4.0, 0.143)] {
+        let base = Vec3::new(offset, 2.0 * offset, 3.0 * offset - 0.03);
+        let mesh = TriangleMesh::cylinder(base, r, 10.0, 256).unwrap();
+        let exact = mesh.volume();
+        let part = LevelSetGrid::from_mesh(&mesh, &levelset_grid::BuildSettings::new(h)).unwrap();
+        let whole = part.measure().unwrap().volume;
+        assert!(
+            ((whole - exact) / exact).abs() < 1.5e-4,
+            "r {r} offset {offset}: {whole} vs {exact}"
+        );
+        let mut state = BuildState::new(&part, Axis::Z).unwrap();
+        for height in [2.0, 4.0, 7.0] {
+            state.deposit_to(f64::from(base.z) + height).unwrap();
+            let v = state.partial().measure().unwrap().volume;
+            let cut = exact * height / 10.0;
+            assert!(
+                ((v - cut) / cut).abs() < 1.5e-4,
+                "r {r} offset {offset} height {height}: {v} vs {cut}"
+            );
+        }
+    }
+}
+
+#[test]
 fn layer_deposits_fill_interior_tiles_as_one_deposit_does() {
     // A box wide enough to hold tiles above the leaf level (128-voxel regions) inside: deposits
     // visit only the nodes of their slab, and must meet these tiles as they meet leaves.
