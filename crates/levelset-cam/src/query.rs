@@ -184,7 +184,7 @@ fn cell_geometry(t: (f64, f64), r: (f64, f64), a: (f64, f64)) -> ((f64, f64, f64
     let da = a.1 - a.0;
     if da >= std::f64::consts::PI - 1e-12 {
         // A half disc or more: the axis is as good a centre as any.
-        return ((tm, 0.0, 0.0), half_t.hypot(r.1));
+        return ((tm, 0.0, 0.0), (half_t * half_t + r.1 * r.1).sqrt());
     }
     let rm = 0.5 * (r.0 + r.1);
     let am = 0.5 * (a.0 + a.1);
@@ -197,7 +197,9 @@ fn cell_geometry(t: (f64, f64), r: (f64, f64), a: (f64, f64)) -> ((f64, f64, f64
             .sqrt()
     };
     let planar = corner(r.0).max(corner(r.1));
-    ((tm, rm, am), half_t.hypot(planar))
+    // (sqrt rather than hypot, whose overflow care costs several times more: tool sizes are
+    // far from overflowing.)
+    ((tm, rm, am), (half_t * half_t + planar * planar).sqrt())
 }
 
 struct Evaluator<'a, F: ?Sized> {
