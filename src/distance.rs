@@ -211,37 +211,10 @@ impl DistanceVolume {
             };
             return Some((f, [[[value; 2]; 2]; 2]));
         }
-        // The cell crosses into the next region along the axes where l is 7: one table look-up
-        // per region it meets (two in most such cells), not one per corner.
-        let r0 = IVec3::new(base.x >> 3, base.y >> 3, base.z >> 3);
-        let cross = l.cmpeq(IVec3::splat(7));
-        let step = IVec3::select(cross, IVec3::ONE, IVec3::ZERO);
-        // In-leaf offsets of the corners' lower and upper indices along each axis.
-        let lo = [l.x, l.y, l.z];
-        let hi = [(l.x + 1) & 7, (l.y + 1) & 7, (l.z + 1) & 7];
-        let mut entry = [[[OUTSIDE; 2]; 2]; 2];
-        for (i, ei) in entry.iter_mut().enumerate().take(step.x as usize + 1) {
-            for (j, ej) in ei.iter_mut().enumerate().take(step.y as usize + 1) {
-                for (k, e) in ej.iter_mut().enumerate().take(step.z as usize + 1) {
-                    let r = r0 + IVec3::new(i as i32, j as i32, k as i32);
-                    *e = self.slot(r).map_or(OUTSIDE, |s| self.table[s]);
-                }
-            }
-        }
-        let pick = |axis: usize, c: usize| if c == 0 { lo[axis] } else { hi[axis] };
         for (i, vi) in v.iter_mut().enumerate() {
             for (j, vj) in vi.iter_mut().enumerate() {
                 for (k, vk) in vj.iter_mut().enumerate() {
-                    // The region of corner (i, j, k): the next one only along crossing axes.
-                    let e = entry[i * step.x as usize][j * step.y as usize][k * step.z as usize];
-                    *vk = match e {
-                        OUTSIDE => self.background,
-                        INSIDE => -self.background,
-                        leaf => {
-                            let at = 64 * pick(0, i) + 8 * pick(1, j) + pick(2, k);
-                            self.values[leaf as usize * 512 + at as usize]
-                        }
-                    };
+                    *vk = self.value(base + IVec3::new(i as i32, j as i32, k as i32));
                 }
             }
         }
