@@ -343,6 +343,51 @@ fn exact_distances_within_a_bound_are_the_full_searchs() {
     }
 }
 
+/// Every triangle's distance, the slow way: the answer the hierarchy's search, started from
+/// whatever triangle the last query left behind, must equal.
+fn nearest_by_brute_force(mesh: &TriangleMesh, p: DVec3) -> f64 {
+    use parry3d_f64::math::Vector;
+    use parry3d_f64::query::PointQuery;
+    let v = |i: u32| {
+        let v = mesh.vertices()[i as usize];
+        Vector::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+    };
+    let q = Vector::new(p.x, p.y, p.z);
+    mesh.triangles()
+        .iter()
+        .map(|t| {
+            parry3d_f64::shape::Triangle::new(v(t[0]), v(t[1]), v(t[2]))
+                .distance_to_local_point(q, false)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn exact_distances_are_the_nearest_triangles_whatever_the_last_query_was() {
+    use levelset_grid::ExactDistance;
+    // Two meshes queried in turn, at points that jump across and away from them: each query
+    // starts from the triangle the other mesh's query left (an index past the smaller mesh's
+    // end, or a triangle far from the point).
+    let fine = TriangleMesh::cylinder(Vec3::ZERO, 10.0, 10.0, 64).unwrap();
+    let coarse = TriangleMesh::cylinder(Vec3::new(30.0, 0.0, 0.0), 3.0, 20.0, 5).unwrap();
+    let exact = [&fine, &coarse].map(|m| ExactDistance::new(m).unwrap());
+    for i in 0..1_500_u32 {
+        let t = f64::from(i);
+        let k = (i % 2) as usize;
+        let p = DVec3::new(
+            40.0 * (t * 0.73).sin() + 15.0,
+            25.0 * (t * 1.91).cos(),
+            10.0 + 30.0 * (t * 0.29).sin(),
+        );
+        let mesh = [&fine, &coarse][k];
+        let want = nearest_by_brute_force(mesh, p);
+        let got = exact[k].distance(p);
+        assert!((got - want).abs() < 1e-9, "{got} vs {want} at {p}");
+        let within = exact[k].distance_within(p, want * 1.01 + 1e-9);
+        assert!(within.is_some_and(|w| (w - want).abs() < 1e-9));
+    }
+}
+
 #[test]
 fn distance_volume_bounds_hold_and_stay_within_two_voxels_near_the_surface() {
     use levelset_grid::levelset_cam::DistanceField;
