@@ -557,9 +557,12 @@ pub struct DropResult {
 /// gouge-free position (no penetration by the field's lower bounds, within
 /// [`CheckSettings::drop_tolerance`] of contact). `start` must be clear of the material.
 ///
-/// The cutter is traced first (a ball end by its centre alone, one field bound a step); the
-/// whole tool is then checked there, and traced as a whole only where its shank or holder
-/// meets the material first.
+/// The cutter is traced first (a ball end by its centre alone, one field bound a step: a
+/// capsule swept along its own axis covers what its start and its lowest sphere's sweep
+/// cover, so its shank cannot pass through material unseen). The whole tool is then checked
+/// there, and the cutter traced as a whole where its shank meets the material first. A holder
+/// is traced down too, over the cutter's whole travel: it can meet an overhang on the way
+/// and be clear of it again at the cutter's stop.
 ///
 /// ```
 /// use levelset_cam::{analytic::Ball, drop_cutter, CheckSettings, CuttingTool, Pose};
@@ -605,22 +608,20 @@ pub fn drop_cutter<F: DistanceField + ?Sized>(
         relaxed.exact_near_contact = true;
         v = check_pose(field, tool, &at(t), &relaxed);
     }
-    if v.collides {
-        // The shank or the holder meets the material above the cutter's contact: each is
-        // traced down from the start with its own tolerance, and the tool stops at the first.
-        if v.part == Part::Cutter {
-            let cutter = trace_body(field, start, tool.body(), relaxed.tolerance, t, s);
-            if cutter.0 < t {
-                t = cutter.0;
-                part = Part::Cutter;
-            }
+    if v.collides && v.part == Part::Cutter {
+        // The shank meets the material above the cutter's contact: the cutter's whole body is
+        // traced down from the start.
+        let cutter = trace_body(field, start, tool.body(), relaxed.tolerance, t, s);
+        if cutter.0 < t {
+            t = cutter.0;
+            part = Part::Cutter;
         }
-        if let Some(h) = tool.holder_body() {
-            let holder = trace_body(field, start, &[h], s.holder_tolerance, t, s);
-            if holder.0 < t {
-                t = holder.0;
-                part = Part::Holder;
-            }
+    }
+    if let Some(h) = tool.holder_body() {
+        let holder = trace_body(field, start, &[h], s.holder_tolerance, t, s);
+        if holder.0 < t {
+            t = holder.0;
+            part = Part::Holder;
         }
     }
     DropResult {

@@ -89,6 +89,29 @@ fn holder_hits_are_reported_as_holder() {
 }
 
 #[test]
+fn a_holder_stops_a_drop_at_an_overhang_it_would_pass_through() {
+    // The cutter passes beside the sphere; the holder (radius 10, from 30 above the tip)
+    // meets its top where the holder's edge reaches x = 5: z = sqrt(100 - 25). Below the
+    // floor the whole tool would be clear again, under the sphere.
+    let part = Ball {
+        center: DVec3::ZERO,
+        radius: 10.0,
+    };
+    let t = tool("ball:6:30", Some("20:40"));
+    let start = pose(DVec3::new(15.0, 0.0, 60.0), DVec3::Z);
+    let d = drop_cutter(&part, &t, &start, -100.0, &accurate());
+    let exact = 75f64.sqrt() - 30.0;
+    assert_eq!(d.part, Part::Holder, "{d:?}");
+    assert!(
+        d.tip.z >= exact - 0.01 && d.tip.z < exact + 0.05,
+        "{d:?} vs {exact}"
+    );
+    // Without the holder the cutter reaches the floor.
+    let d = drop_cutter(&part, &tool("ball:6:30", None), &start, -100.0, &accurate());
+    assert!(!d.contact && (d.tip.z + 100.0).abs() < 1e-9, "{d:?}");
+}
+
+#[test]
 fn buried_tools_collide() {
     let block = Cuboid {
         min: DVec3::splat(-50.0),
