@@ -4,7 +4,7 @@
 // index grid), by the angle-weighted pseudonormal of the closest feature (exact for a closed,
 // consistently oriented mesh); for open or broken meshes by the generalized winding number,
 // evaluated hierarchically (Barill et al. 2018: a BVH whose nodes far from the query count as
-// one dipole), once per group of voxels of one leaf on one side of one closest triangle, and
+// one dipole), once per group of voxels of one leaf on one side of one manifold patch, and
 // per voxel only where that cheap answer can be wrong.
 #include "levelset-grid/cpp/sign.h"
 
@@ -296,7 +296,7 @@ struct VoxelSide {
     bool inside;      // by the closest feature's pseudonormal
     bool uncertain;   // the feature's pseudonormal says nothing (open or non-manifold edge)
     bool suspect;     // the closest triangle needs a search over the whole mesh
-    uint32_t triangle;
+    uint32_t patch;   // the closest triangle's (SignTriangle::patch)
 };
 
 const Coord FACE_STEPS[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
@@ -448,7 +448,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 // Seen at an edge or corner from near the surface, a neighbour's triangle is
                 // often a facet beside the closest one, and its pseudonormal can be wrong.
                 const bool suspect = !nearest.on_face() && dist < h;
-                sides.push_back({it.pos(), dist, side < 0.0, uncertain, suspect, uint32_t(t)});
+                sides.push_back({it.pos(), dist, side < 0.0, uncertain, suspect, features[t].patch});
             }
             // Decisions: inside or not, per voxel.
             std::array<bool, 512> decide_inside{};
@@ -479,18 +479,20 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     decide_inside[s.offset] = w > threshold;
                     decided[s.offset] = true;
                 };
-                // Groups: the voxels on one side of one closest triangle. No other surface
-                // separates them (it would be closer), so they see one smooth w: two samples
+                // Groups: the voxels on one side of one patch, whose closest triangles join
+                // across manifold, consistently oriented edges. The points nearest that side
+                // of the patch form one region, joined across those edges, that no other
+                // surface enters (it would be nearer), so they see one smooth w: two samples
                 // that agree decide the group; else, or where the feature is open or
                 // non-manifold, every voxel is evaluated.
                 std::sort(sides.begin(), sides.end(), [](const VoxelSide &x, const VoxelSide &y) {
-                    return x.triangle != y.triangle ? x.triangle < y.triangle : x.inside < y.inside;
+                    return x.patch != y.patch ? x.patch < y.patch : x.inside < y.inside;
                 });
                 for (size_t first = 0; first < sides.size();) {
                     size_t last = first;
                     bool mixed = false;
                     const VoxelSide *near = &sides[first], *far = &sides[first];
-                    while (last < sides.size() && sides[last].triangle == sides[first].triangle &&
+                    while (last < sides.size() && sides[last].patch == sides[first].patch &&
                            sides[last].inside == sides[first].inside) {
                         const VoxelSide &s = sides[last++];
                         mixed |= s.uncertain;

@@ -227,12 +227,14 @@ mod bridge {
 
     /// What the sign step needs of one triangle beyond its corners: the pseudonormals of its
     /// edges (edge e from corner e to corner e + 1), which of its edges and corners are open
-    /// or non-manifold (their pseudonormals say nothing).
+    /// or non-manifold (their pseudonormals say nothing), and its patch: the triangles
+    /// reached from it across edges that are neither, numbered from 0.
     #[derive(Debug, Clone, Copy, PartialEq, Default)]
     struct SignTriangle {
         edge_normals: [Point3; 3],
         uncertain_edges: [bool; 3],
         uncertain_vertices: [bool; 3],
+        patch: u32,
     }
 
     /// A signed build's settings: voxel size (world units), band half widths (voxels), the

@@ -252,6 +252,7 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
     let mut out = vec![SignTriangle::default(); tris.len()];
     let mut vertex_uncertain = vec![false; v.len()];
     let mut shells = UnionFind::new(tris.len());
+    let mut patches = UnionFind::new(tris.len());
     let mut topology = MeshTopology::default();
     for (&(a, b), uses) in &edges {
         let certain = uses.len() == 2 && uses[0].2 != uses[1].2;
@@ -268,6 +269,9 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
             out[t as usize].edge_normals[e as usize] = Point3::from(normal);
             out[t as usize].uncertain_edges[e as usize] = !certain;
             shells.union(t as usize, uses[0].0 as usize);
+            if certain {
+                patches.union(t as usize, uses[0].0 as usize);
+            }
         }
         if !certain {
             vertex_uncertain[a as usize] = true;
@@ -287,11 +291,14 @@ fn features(mesh: &TriangleMesh, flip: bool) -> Features {
         }
     }
     let mut roots = HashMap::new();
+    let mut patch_roots = HashMap::new();
     let mut shell_of = Vec::with_capacity(tris.len());
     for (ti, t) in tris.iter().enumerate() {
         let next = roots.len() as u32;
         shell_of.push(*roots.entry(shells.find(ti)).or_insert(next));
+        let next = patch_roots.len() as u32;
         let f = &mut out[ti];
+        f.patch = *patch_roots.entry(patches.find(ti)).or_insert(next);
         for c in 0..3 {
             f.uncertain_vertices[c] = vertex_uncertain[t[c] as usize];
         }
