@@ -72,7 +72,8 @@ pub struct AvoidedPath {
 /// Reports progress through `check.progress`, one step per planned move.
 ///
 /// # Errors
-/// [`CamError::Invalid`] for bad settings, a zero axis, or a non-finite point;
+/// [`CamError::Invalid`] for bad settings, a zero axis, a non-finite point, or two equal
+/// points in a row (a move of zero length);
 /// [`CamError::Cancelled`] when `check.progress` is cancelled.
 pub fn avoid<F: DistanceField + ?Sized>(
     field: &F,
@@ -87,6 +88,12 @@ pub fn avoid<F: DistanceField + ?Sized>(
         .iter()
         .map(|&p| Pose::new(p, axis))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(i) = path.windows(2).position(|w| w[0] == w[1]) {
+        return Err(CamError::invalid(
+            "path",
+            format!("points {i} and {} are equal: a move of zero length", i + 1),
+        ));
+    }
     let Some(first) = poses.first() else {
         check.progress.report(1.0);
         return Ok(AvoidedPath {

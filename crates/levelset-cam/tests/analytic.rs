@@ -262,6 +262,21 @@ fn bad_tools_and_poses_are_errors() {
         &s
     )
     .is_err());
+    let p = DVec3::new(0.0, 0.0, 5.0);
+    let repeated = avoid(
+        &HalfSpace::below_z(0.0),
+        &tool("ball:6", None),
+        &[p, p + DVec3::X, p + DVec3::X],
+        DVec3::Z,
+        &accurate(),
+        &AvoidSettings::new(1.0, 10.0),
+    );
+    assert!(
+        repeated
+            .as_ref()
+            .is_err_and(|e| e.to_string().contains("points 1 and 2")),
+        "{repeated:?}"
+    );
 }
 
 proptest! {

@@ -386,6 +386,14 @@ pub fn cmd_avoid(a: &AvoidArgs) -> CliResult<()> {
         .iter()
         .map(|r| DVec3::new(r[0], r[1], r[2]))
         .collect();
+    if let Some(i) = path.windows(2).position(|w| w[0] == w[1]) {
+        return Err(format!(
+            "{}: move {i} (lines {} and {}) has zero length",
+            a.path.display(),
+            i + 2,
+            i + 3
+        ));
+    }
     let (model, (_, hi)) = collision_model(&a.model, &a.build, &tool)?;
     let mut s = AvoidSettings::new(a.clearance, hi.z + 1.0 + tool.length());
     s.spacing = a.spacing;

@@ -668,6 +668,26 @@ fn avoid_and_paths_on_the_built_part() {
     check_with_holder(&stl, &samples, &verdicts);
     let v = std::fs::read_to_string(&verdicts).unwrap();
     assert!(v.lines().skip(1).all(|l| l.split(',').nth(1) == Some("0")));
+    // A point repeated is a move of zero length: an error naming its lines, nothing written.
+    std::fs::write(&path, "x,y,z\n-12,0,5\n0,0,12\n0,0,12\n12,0,5\n").unwrap();
+    let repeated = dir.join("repeated.csv");
+    let out = lsg(&[
+        "avoid",
+        stl.to_str().unwrap(),
+        "--tool",
+        "ball:4:20",
+        "--path",
+        path.to_str().unwrap(),
+        "-o",
+        repeated.to_str().unwrap(),
+    ]);
+    assert_one_line_error(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("lines 3 and 4") && err.contains("zero length"),
+        "{err}"
+    );
+    assert!(!repeated.exists());
 
     // Paths on the part built up to z = 5 stay below the front. Below it the cylinder has
     // only its wall, whose normals are horizontal: a tool along z reaches it within 91°.
