@@ -25,6 +25,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <unordered_map>
 #include <vector>
 
 namespace levelset_grid {
@@ -100,6 +101,62 @@ void add_triangle_angle(const Vec3d &a, const Vec3d &b, const Vec3d &c, AngleSum
     const double num = a.dot(b.cross(c));
     const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
     if (num != 0.0 || den != 0.0) sum.add(den, num);
+}
+
+enum class Feature { Face, Vertex, Edge };
+
+// The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5)
+// and the feature it lies on: the face, vertex `which` or edge `which` (from corner `which` to
+// the next).
+Vec3d closest_on_triangle(const Vec3d &p, const Vec3d &a, const Vec3d &b, const Vec3d &c,
+                          Feature &feature, int &which) {
+    const Vec3d ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+    if (d1 <= 0.0 && d2 <= 0.0) return feature = Feature::Vertex, which = 0, a;
+    const Vec3d bp = p - b;
+    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+    if (d3 >= 0.0 && d4 <= d3) return feature = Feature::Vertex, which = 1, b;
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+        feature = Feature::Edge, which = 0;
+        return a + ab * (d1 / (d1 - d3));
+    }
+    const Vec3d cp = p - c;
+    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+    if (d6 >= 0.0 && d5 <= d6) return feature = Feature::Vertex, which = 2, c;
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+        feature = Feature::Edge, which = 2;
+        return a + ac * (d2 / (d2 - d6));
+    }
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+        feature = Feature::Edge, which = 1;
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    const double denom = 1.0 / (va + vb + vc);
+    feature = Feature::Face, which = 0;
+    return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+// Whether segment p-q passes within `tol` of triangle (a, b, c): where it crosses the
+// triangle's plane, or at an end, for a segment within `tol` of the plane.
+bool segment_meets(const Vec3d &p, const Vec3d &q, const Vec3d &a, const Vec3d &b,
+                   const Vec3d &c, double tol) {
+    Vec3d n = (b - a).cross(c - a);
+    const double len = n.length();
+    if (!(len > 0.0)) return false;  // no area: nothing to cross
+    n /= len;
+    const double dp = (p - a).dot(n), dq = (q - a).dot(n);
+    if ((dp > tol && dq > tol) || (dp < -tol && dq < -tol)) return false;
+    Feature f;
+    int which = 0;
+    const auto near = [&](const Vec3d &x) {
+        return (closest_on_triangle(x, a, b, c, f, which) - x).lengthSqr() <= tol * tol;
+    };
+    if ((dp < 0.0) != (dq < 0.0) && dp != dq && near(p + (q - p) * (dp / (dp - dq))))
+        return true;
+    return (std::abs(dp) <= tol && near(p)) || (std::abs(dq) <= tol && near(q));
 }
 
 // A bounding volume hierarchy over the triangles; each node knows its area-weighted normal
@@ -178,6 +235,37 @@ public:
         }
     }
 
+    // Whether the segment p-q passes within `tol` of a triangle: nodes whose bounding box
+    // meets the segment's, then each triangle's plane crossing (or the ends, for a segment
+    // along the plane) against the triangle grown by `tol`, so that a segment through a
+    // shared edge or vertex is caught by one of its triangles.
+    bool crosses(const Vec3d &p, const Vec3d &q, double tol) const {
+        if (nodes_.empty()) return false;
+        const Vec3d lo = openvdb::math::minComponent(p, q) - Vec3d(tol),
+                    hi = openvdb::math::maxComponent(p, q) + Vec3d(tol);
+        uint32_t stack[128];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node &n = nodes_[stack[--top]];
+            if (n.lo[0] > hi[0] || n.lo[1] > hi[1] || n.lo[2] > hi[2] || n.hi[0] < lo[0] ||
+                n.hi[1] < lo[1] || n.hi[2] < lo[2])
+                continue;
+            if (n.count == 0) {
+                stack[top++] = n.left;
+                stack[top++] = n.left + 1;
+                continue;
+            }
+            for (uint32_t i = n.first; i < n.first + n.count; ++i) {
+                const size_t t = order_[i];
+                if (segment_meets(p, q, tris_.corner(t, 0), tris_.corner(t, 1),
+                                  tris_.corner(t, 2), tol))
+                    return true;
+            }
+        }
+        return false;
+    }
+
 private:
     static constexpr uint32_t LEAF_SIZE = 8;
     // Far-field accuracy: the dipole term's relative error is about (1/BETA)²; the
@@ -244,42 +332,6 @@ private:
     std::vector<Node> nodes_;
 };
 
-enum class Feature { Face, Vertex, Edge };
-
-// The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5)
-// and the feature it lies on: the face, vertex `which` or edge `which` (from corner `which` to
-// the next).
-Vec3d closest_on_triangle(const Vec3d &p, const Vec3d &a, const Vec3d &b, const Vec3d &c,
-                          Feature &feature, int &which) {
-    const Vec3d ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0.0 && d2 <= 0.0) return feature = Feature::Vertex, which = 0, a;
-    const Vec3d bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0.0 && d4 <= d3) return feature = Feature::Vertex, which = 1, b;
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-        feature = Feature::Edge, which = 0;
-        return a + ab * (d1 / (d1 - d3));
-    }
-    const Vec3d cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0.0 && d5 <= d6) return feature = Feature::Vertex, which = 2, c;
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-        feature = Feature::Edge, which = 2;
-        return a + ac * (d2 / (d2 - d6));
-    }
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-        feature = Feature::Edge, which = 1;
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    }
-    const double denom = 1.0 / (va + vb + vc);
-    feature = Feature::Face, which = 0;
-    return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
 // The band repair's decision for one inactive voxel: its value and closest triangle when it
 // joins the band (triangle -1 when it does not), and whether a winding number was evaluated.
 struct Restoration {
@@ -287,6 +339,7 @@ struct Restoration {
     int32_t triangle = -1;
     bool evaluated = false;
     bool ambiguous = false;
+    bool joined = false;
 };
 
 // One active voxel's view of its closest triangle.
@@ -410,6 +463,14 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     const double on_surface = 1e-3 * h;
     const double threshold = params.threshold;
     const auto ambiguous = [](double w) { return w > 0.25 && w < 0.75; };
+    // The winding route's view of each band voxel, for the join below: outside with w ≤ ½,
+    // outside with ½ < w ≤ threshold (under a hole's cap, or beside a stray sheet), inside;
+    // NO_CLASS where w was not what decided.
+    enum : uint8_t { NO_CLASS = 0, LOW, HIGH, MATERIAL, CLASS = 3, CORRECTED = 4 };
+    const auto bin = [&](double w) -> uint8_t {
+        return w > threshold ? MATERIAL : (w > 0.5 ? HIGH : LOW);
+    };
+    std::vector<std::array<uint8_t, 512>> classes(winding ? leaves.size() : 0);
 
     std::atomic<uint64_t> band{0}, unindexed{0}, corrected{0}, to_inside{0}, evaluations{0},
         ambiguous_count{0};
@@ -422,6 +483,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
         for (size_t li = r.begin(); li < r.end(); ++li) {
             auto &leaf = *leaves[li];
             sides.clear();
+            if (winding) classes[li].fill(NO_CLASS);
             for (auto it = leaf.cbeginValueOn(); it; ++it) {
                 ++n_band;
                 const Coord ijk = it.getCoord();
@@ -478,6 +540,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     n_amb += ambiguous(w);
                     decide_inside[s.offset] = w > threshold;
                     decided[s.offset] = true;
+                    classes[li][s.offset] = bin(w);
                 };
                 // Groups: the voxels on one side of one patch, whose closest triangles join
                 // across manifold, consistently oriented edges. The points nearest that side
@@ -506,7 +569,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                                          : mesh_tree(xform->indexToWorld(
                                                leaf.offsetToGlobalCoord(far->offset)));
                         n_eval += near == far ? 1 : 2;
-                        mixed = (wn > threshold) != (wf > threshold);
+                        mixed = bin(wn) != bin(wf);
                     }
                     if (mixed) {
                         for (size_t i = first; i < last; ++i) per_voxel(sides[i]);
@@ -514,7 +577,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                         if (ambiguous(wn) || ambiguous(wf)) n_amb += last - first;
                         for (size_t i = first; i < last; ++i)
                             decide_inside[sides[i].offset] = wn > threshold,
-                            decided[sides[i].offset] = true;
+                            decided[sides[i].offset] = true, classes[li][sides[i].offset] = bin(wn);
                     }
                     first = last;
                 }
@@ -529,11 +592,94 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 fixed.push_back(leaf.offsetToGlobalCoord(s.offset));
                 ++n_corrected;
                 n_inside += inside;
+                if (winding) classes[li][s.offset] |= CORRECTED;
             }
         }
         band += n_band, unindexed += n_unindexed, corrected += n_corrected, to_inside += n_inside;
         evaluations += n_eval, ambiguous_count += n_amb;
     });
+
+    // The join. Under a hole in the mesh (an open-topped vessel, a slit between two patches)
+    // w falls from 1 to 0 across the opening, so that the material just under it reads
+    // below the threshold. A voxel with w > 1/2 that reaches a voxel inside material without
+    // crossing the mesh, through face neighbours of such voxels, is inside: the material
+    // ends at the hole's cap, the surface w = 1/2 spanning it. Beside a stray open sheet w
+    // exceeds 1/2 too, but such a region meets the material only across the mesh.
+    uint64_t joined = 0;
+    // Segments between voxel centres this near a triangle cross the mesh.
+    const double join_tol = 1e-4 * h;
+    if (winding) {
+        std::unordered_map<Coord, uint32_t> leaf_at;
+        for (size_t li = 0; li < leaves.size(); ++li) leaf_at.emplace(leaves[li]->origin(), uint32_t(li));
+        const auto class_of = [&](const Coord &ijk) -> uint8_t * {
+            const auto it = leaf_at.find(ijk & ~(openvdb::FloatTree::LeafNodeType::DIM - 1));
+            if (it == leaf_at.end()) return nullptr;
+            return &classes[it->second][openvdb::FloatTree::LeafNodeType::coordToOffset(ijk)];
+        };
+        const auto is = [&](const Coord &ijk, uint8_t c) {
+            const uint8_t *k = class_of(ijk);
+            return k && (*k & CLASS) == c;
+        };
+        // Voxels with w > 1/2 beside material: the first front.
+        tbb::enumerable_thread_specific<std::vector<Coord>> starts;
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t> &r) {
+            std::vector<Coord> &out = starts.local();
+            for (size_t li = r.begin(); li < r.end(); ++li)
+                for (openvdb::Index off = 0; off < 512; ++off) {
+                    if ((classes[li][off] & CLASS) != HIGH) continue;
+                    const Coord ijk = leaves[li]->offsetToGlobalCoord(off);
+                    for (const Coord &step : FACE_STEPS)
+                        if (is(ijk + step, MATERIAL)) {
+                            out.push_back(ijk);
+                            break;
+                        }
+                }
+        });
+        std::vector<Coord> front;
+        for (const auto &v : starts) front.insert(front.end(), v.begin(), v.end());
+        std::vector<char> joins;
+        while (!front.empty()) {
+            tbb::parallel_sort(front.begin(), front.end());
+            front.erase(std::unique(front.begin(), front.end()), front.end());
+            joins.assign(front.size(), 0);
+            // Decided against the classes as they stand, so that the result does not depend
+            // on the threads' schedule.
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, front.size()), [&](const tbb::blocked_range<size_t> &r) {
+                for (size_t i = r.begin(); i < r.end(); ++i) {
+                    const Coord &ijk = front[i];
+                    if (!is(ijk, HIGH)) continue;
+                    const Vec3d p = xform->indexToWorld(ijk);
+                    for (const Coord &step : FACE_STEPS)
+                        if (is(ijk + step, MATERIAL) &&
+                            !mesh_tree.crosses(p, xform->indexToWorld(ijk + step), join_tol)) {
+                            joins[i] = 1;
+                            break;
+                        }
+                }
+            });
+            std::vector<Coord> next;
+            FloatGrid::Accessor acc = grid->getAccessor();
+            for (size_t i = 0; i < front.size(); ++i) {
+                if (!joins[i]) continue;
+                const Coord &ijk = front[i];
+                uint8_t &k = *class_of(ijk);
+                if ((k & CLASS) != HIGH) continue;
+                acc.setValueOnly(ijk, -std::abs(acc.getValue(ijk)));
+                // Joined, the voxel has the flood fill's sign again, or a new correction.
+                if (k & CORRECTED) {
+                    --corrected;
+                } else {
+                    ++corrected, ++to_inside;
+                    corrected_at.local().push_back(ijk);
+                }
+                k = MATERIAL;
+                ++joined;
+                for (const Coord &step : FACE_STEPS)
+                    if (is(ijk + step, HIGH)) next.push_back(ijk + step);
+            }
+            front.swap(next);
+        }
+    }
 
     // Band repair. meshToVolume's self-intersection cleanup drops the band voxels that its
     // flood fill calls interior and that touch no exterior voxel: in a filled gap, voxels a
@@ -606,6 +752,14 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 out.evaluated = true;
                 out.ambiguous = ambiguous(w);
                 inside = w > threshold;
+                // The join, as above: beside a band voxel inside, not across the mesh.
+                for (const Coord &step : FACE_STEPS) {
+                    if (inside || !(w > 0.5)) break;
+                    const Coord q = ijk + step;
+                    if (acc.isValueOn(q) && acc.getValue(q) < 0.0f &&
+                        !mesh_tree.crosses(p, xform->indexToWorld(q), join_tol))
+                        inside = out.joined = true;
+                }
             }
             if (dist >= (inside ? params.interior_width : params.exterior_width) * h) return;
             const float mag = std::min(float(dist), background);
@@ -640,6 +794,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     const Restoration &r = decided[i];
                     stats.winding_evaluations += r.evaluated;
                     stats.ambiguous_voxels += r.ambiguous;
+                    joined += r.joined;
                     const Coord &ijk = front[i].first;
                     if (r.triangle < 0 || acc.isValueOn(ijk)) continue;
                     acc.setValueOn(ijk, r.value);
@@ -678,6 +833,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     stats.restored_voxels = restored;
     stats.buried_triangles = buried;
     stats.winding_evaluations += evaluations;
+    stats.joined_voxels = joined;
     stats.ambiguous_voxels += ambiguous_count;
     // The inactive voxels and tiles take the sign of the corrected band around them.
     if (corrected > 0 || restored > 0) openvdb::tools::signedFloodFill(tree);

@@ -260,6 +260,9 @@ mod bridge {
         winding_evaluations: u64,
         /// Voxels decided by a winding number between 0.25 and 0.75.
         ambiguous_voxels: u64,
+        /// Voxels with a winding number between ½ and the threshold called inside: they reach
+        /// material without crossing the mesh (under a hole's cap).
+        joined_voxels: u64,
         /// Inactive voxels made band voxels again next to corrected ones (in `band_voxels`).
         restored_voxels: u64,
         /// Triangles OpenVDB left without band whose outer side lies inside the mesh too

@@ -136,6 +136,11 @@ pub struct SignReport {
     /// Band voxels decided by a winding number between 0.25 and 0.75: inside or outside is
     /// ambiguous there (beside open sheets, across holes).
     pub ambiguous_voxels: u64,
+    /// Of the ambiguous voxels, those called inside: w > ½ there, and they reach material
+    /// through such voxels without crossing the mesh. They lie under a hole (an open top, a
+    /// slit between patches), whose material ends at the cap w = ½; a stray open sheet's
+    /// side meets material only across the mesh, and stays outside.
+    pub joined_voxels: u64,
     /// Whether shells of a closed mesh overlap or nest with the same orientation (a solid
     /// inside another, meant as their union): [`SignMode::Auto`] then takes the winding number.
     pub overlapping_shells: bool,
@@ -155,6 +160,7 @@ impl SignReport {
         self.unindexed_voxels = stats.unindexed_voxels;
         self.winding_evaluations = stats.winding_evaluations;
         self.ambiguous_voxels = stats.ambiguous_voxels;
+        self.joined_voxels = stats.joined_voxels;
         self.restored_voxels = stats.restored_voxels;
         self.buried_triangles = stats.buried_triangles;
     }
@@ -205,8 +211,9 @@ impl fmt::Display for SignReport {
         if self.used == SignMode::Winding {
             writeln!(
                 f,
-                "winding:       {} evaluations, {} ambiguous voxels (0.25 < w < 0.75)",
-                self.winding_evaluations, self.ambiguous_voxels
+                "winding:       {} evaluations, {} ambiguous voxels (0.25 < w < 0.75), {} of \
+                 them joined to the material",
+                self.winding_evaluations, self.ambiguous_voxels, self.joined_voxels
             )?;
         }
         for w in &self.warnings {
@@ -527,8 +534,10 @@ pub(crate) fn build(
     if report.ambiguous_voxels > 0 {
         report.warnings.push(format!(
             "{} band voxels lie where the winding number is between 0.25 and 0.75 (beside open \
-             sheets or holes): they were called outside, so material may be missing there",
-            report.ambiguous_voxels
+             sheets or holes): {} of them reach the material without crossing the mesh and were \
+             called inside (under a hole's cap), the others outside, so material may be missing \
+             there",
+            report.ambiguous_voxels, report.joined_voxels
         ));
     }
     if report.buried_triangles > 0 && !report.overlapping_shells {

@@ -447,3 +447,109 @@ fn extra_surface_broken_makes_no_material_of_its_stray_sheet() {
     assert_eq!(at_sheet, 0);
     assert_eq!(closed_part_changed, 0);
 }
+
+/// A 10 mm box whose top face is two plates with a slit `slit` wide between them at x = 5.
+fn box_with_a_slit_lid(slit: f32) -> TriangleMesh {
+    let (mut v, mut t) = cuboid(Vec3::ZERO, Vec3::splat(10.0));
+    // The cuboid's top is its third and fourth triangles (corners 4..7 at z = 10).
+    t.drain(2..4);
+    let (a, b) = (5.0 - slit / 2.0, 5.0 + slit / 2.0);
+    let n = v.len() as u32;
+    v.extend([
+        Vec3::new(a, 0.0, 10.0),
+        Vec3::new(a, 10.0, 10.0),
+        Vec3::new(b, 0.0, 10.0),
+        Vec3::new(b, 10.0, 10.0),
+    ]);
+    // Wound counter-clockwise seen from above: normals out of the box.
+    t.extend([
+        [4, n, n + 1],
+        [4, n + 1, 6],
+        [n + 2, 5, 7],
+        [n + 2, 7, n + 3],
+    ]);
+    TriangleMesh::new(v, t).unwrap()
+}
+
+#[test]
+fn material_under_a_slit_ends_at_the_slit_not_below_it() {
+    let mesh = box_with_a_slit_lid(1.0);
+    assert!(!mesh.is_closed());
+    let (g, report) = build(&mesh, SignMode::Auto);
+    eprintln!("{report}");
+    assert_eq!(report.used, SignMode::Winding);
+    // 0.3 mm under the slit the winding number is about 0.67: material, joined to the box's
+    // inside without crossing the mesh (the threshold alone calls it outside).
+    assert!(report.joined_voxels > 0);
+    for z in [9.7, 9.9] {
+        let layer = &g.slice(&SliceSettings::positions(Axis::Z, &[z])).unwrap()[0];
+        let polygons = layer.polygons();
+        let area: f64 = polygons.iter().map(|p| p.area()).sum();
+        assert_eq!(polygons.len(), 1, "z = {z}");
+        assert!(polygons[0].holes.is_empty(), "z = {z}");
+        assert!((area - 100.0).abs() < 2.0, "z = {z}: {area}");
+    }
+    let inside = g
+        .is_inside(&[
+            DVec3::new(5.0, 5.0, 9.7),
+            DVec3::new(5.0, 5.0, 5.0),
+            DVec3::new(5.0, 5.0, 10.5),
+            DVec3::new(2.0, 5.0, 10.4),
+        ])
+        .unwrap();
+    assert_eq!(inside, [true, true, false, false]);
+}
+
+/// A 20 × 20 × 5 mm box (top at z = 0) and an open tube sheet of radius 7 from z = -2 to 6,
+/// normals outward: inside the tube above the box w reads 0.47–0.74 (a stray sheet, no
+/// material); inside the box beside the tube 0.5–0.75 too (material).
+fn box_with_a_stray_tube() -> TriangleMesh {
+    let (mut v, mut t) = cuboid(Vec3::new(-10.0, -10.0, -5.0), Vec3::new(10.0, 10.0, 0.0));
+    let n = v.len() as u32;
+    const SIDES: u32 = 64;
+    for i in 0..SIDES {
+        let a = std::f32::consts::TAU * i as f32 / SIDES as f32;
+        v.push(Vec3::new(7.0 * a.cos(), 7.0 * a.sin(), -2.0));
+        v.push(Vec3::new(7.0 * a.cos(), 7.0 * a.sin(), 6.0));
+    }
+    for i in 0..SIDES {
+        let j = (i + 1) % SIDES;
+        let (b0, t0, b1, t1) = (n + 2 * i, n + 2 * i + 1, n + 2 * j, n + 2 * j + 1);
+        t.extend([[b0, b1, t1], [b0, t1, t0]]);
+    }
+    TriangleMesh::new(v, t).unwrap()
+}
+
+#[test]
+fn a_stray_sheet_beside_material_stays_outside_and_the_material_beside_it_inside() {
+    let mesh = box_with_a_stray_tube();
+    let (g, report) = build(&mesh, SignMode::Auto);
+    eprintln!("{report}");
+    assert_eq!(report.used, SignMode::Winding);
+    let b = band(&g);
+    let (mut tube_material, mut box_outside, mut high_in_tube) = (0, 0, 0);
+    for (k, v) in &b {
+        let p = k.as_dvec3() * H;
+        let r = p.truncate().length();
+        // Off the tube's sheet (a polygon of 64 sides: within 0.01 mm of r = 7).
+        if (r - 7.0).abs() < 0.05 || p.z.abs() < ON_SURFACE {
+            continue;
+        }
+        let in_box = p.x.abs() < 10.0 && p.y.abs() < 10.0 && p.z > -5.0 && p.z < 0.0;
+        let off_faces = 10.0 - p.x.abs().max(p.y.abs()) > ON_SURFACE
+            && -p.z > ON_SURFACE
+            && p.z + 5.0 > ON_SURFACE;
+        if in_box && off_faces && *v >= 0.0 {
+            box_outside += 1;
+        }
+        if !in_box && r < 7.0 && p.z > 0.0 && p.z < 6.0 {
+            tube_material += (*v < 0.0) as usize;
+            high_in_tube += (exact_winding(&mesh, p) > 0.5) as usize;
+        }
+    }
+    eprintln!("{tube_material} material voxels in the tube, {box_outside} outside in the box");
+    // The test means something: the tube's inside reads above 1/2 next to the box.
+    assert!(high_in_tube > 1000, "{high_in_tube}");
+    assert_eq!(tube_material, 0);
+    assert_eq!(box_outside, 0);
+}

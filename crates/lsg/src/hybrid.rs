@@ -668,6 +668,7 @@ pub fn info_json(model: &Path, args: &BuildArgs) -> CliResult<()> {
         o.insert("sign_corrected_voxels".into(), r.corrected_voxels().into());
         o.insert("sign_restored_voxels".into(), r.restored_voxels.into());
         o.insert("ambiguous_voxels".into(), r.ambiguous_voxels.into());
+        o.insert("joined_voxels".into(), r.joined_voxels.into());
         o.insert("overlapping_shells".into(), r.overlapping_shells.into());
         o.insert("warnings".into(), r.warnings.clone().into());
     }

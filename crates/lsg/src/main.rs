@@ -530,8 +530,9 @@ fn sign_rows(r: &SignReport) -> Vec<(&'static str, String)> {
         rows.push((
             "ambiguous",
             format!(
-                "{} band voxels (winding number 0.25..0.75), {} evaluations",
-                r.ambiguous_voxels, r.winding_evaluations
+                "{} band voxels (winding number 0.25..0.75), {} of them joined to the material; \
+                 {} evaluations",
+                r.ambiguous_voxels, r.joined_voxels, r.winding_evaluations
             ),
         ));
     }
