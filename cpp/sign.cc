@@ -70,17 +70,20 @@ class AngleSum {
 public:
     // Adds arg(x + i y); a zero (the origin on a vertex or an edge's line) adds 0, as atan2.
     void add(double x, double y) {
-        // Scaled to a largest part of 1, a product of n grows by at most 2^n: the few
-        // triangles of a leaf neither overflow nor underflow.
-        const double m = std::max(std::abs(x), std::abs(y));
-        if (!(m > 0.0) || !std::isfinite(m)) return;
-        x /= m, y /= m;
+        if ((x == 0.0 && y == 0.0) || !std::isfinite(x) || !std::isfinite(y)) return;
         const double r = re_ * x - im_ * y, i = re_ * y + im_ * x;
         // The arguments' sum left (-π, π] when two in the upper half plane give a product in
         // the lower one, or two in the lower one a product in the upper one.
         if (upper(re_, im_) && upper(x, y) && !upper(r, i)) ++turns_;
         else if (!upper(re_, im_) && !upper(x, y) && upper(r, i)) --turns_;
         re_ = r, im_ = i;
+        // Scaled by a power of two (exactly, and the argument stays), the product of any
+        // number of factors neither overflows nor underflows.
+        const double m = std::max(std::abs(r), std::abs(i));
+        if (m > 0x1p300 || m < 0x1p-300) {
+            const int e = std::ilogb(m);
+            re_ = std::ldexp(re_, -e), im_ = std::ldexp(im_, -e);
+        }
     }
     // The sum of the arguments added, radians.
     double angle() const { return std::atan2(im_, re_) + TWO_PI * turns_; }
@@ -177,10 +180,11 @@ public:
     }
 
     // The generalized winding number at q: far nodes (distance > BETA · radius) by their
-    // dipole, near leaves exactly.
+    // dipole, near leaves exactly (their solid angles summed as one product, one atan2).
     double operator()(const Vec3d &q) const {
         if (nodes_.empty()) return 0.0;
         double w = 0.0;
+        AngleSum sum;
         uint32_t stack[128];
         int top = 0;
         stack[top++] = 0;
@@ -191,13 +195,11 @@ public:
             if (r2 > BETA * BETA * n.radius * n.radius) {
                 w += n.dipole.dot(d) / (r2 * std::sqrt(r2) * FOUR_PI);
             } else if (n.count > 0) {
-                AngleSum sum;
                 for (uint32_t i = n.first; i < n.first + n.count; ++i) {
                     const size_t t = order_[i];
                     add_triangle_angle(tris_.corner(t, 0) - q, tris_.corner(t, 1) - q,
                                        tris_.corner(t, 2) - q, sum);
                 }
-                w += sum.angle() / (0.5 * FOUR_PI);
             } else {
                 // Median splits keep the depth under 32 for 2^32 triangles: 128 entries hold
                 // the pending siblings of any path.
@@ -205,7 +207,7 @@ public:
                 stack[top++] = n.left + 1;
             }
         }
-        return w;
+        return w + sum.angle() / (0.5 * FOUR_PI);
     }
 
     // The closest triangle to `nearest`'s point over the whole mesh: nodes nearest first,
@@ -465,8 +467,9 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     const auto ambiguous = [](double w) { return w > 0.25 && w < 0.75; };
     // The winding route's view of each band voxel, for the join below: outside with w ≤ ½,
     // outside with ½ < w ≤ threshold (under a hole's cap, or beside a stray sheet), inside;
-    // NO_CLASS where w was not what decided.
-    enum : uint8_t { NO_CLASS = 0, LOW, HIGH, MATERIAL, CLASS = 3, CORRECTED = 4 };
+    // outside, w on either side of ½ (a group's samples were); NO_CLASS where w was not what
+    // decided.
+    enum : uint8_t { NO_CLASS = 0, LOW, HIGH, MATERIAL, UNSURE, CLASS = 7, CORRECTED = 8 };
     const auto bin = [&](double w) -> uint8_t {
         return w > threshold ? MATERIAL : (w > 0.5 ? HIGH : LOW);
     };
@@ -569,15 +572,18 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                                          : mesh_tree(xform->indexToWorld(
                                                leaf.offsetToGlobalCoord(far->offset)));
                         n_eval += near == far ? 1 : 2;
-                        mixed = bin(wn) != bin(wf);
+                        mixed = (wn > threshold) != (wf > threshold);
                     }
                     if (mixed) {
                         for (size_t i = first; i < last; ++i) per_voxel(sides[i]);
                     } else {
                         if (ambiguous(wn) || ambiguous(wf)) n_amb += last - first;
+                        // Which voxels of a group outside lie above ½ matters only if the
+                        // join reaches them: it evaluates them then.
+                        const uint8_t k = bin(wn) == bin(wf) ? bin(wn) : uint8_t(UNSURE);
                         for (size_t i = first; i < last; ++i)
                             decide_inside[sides[i].offset] = wn > threshold,
-                            decided[sides[i].offset] = true, classes[li][sides[i].offset] = bin(wn);
+                            decided[sides[i].offset] = true, classes[li][sides[i].offset] = k;
                     }
                     first = last;
                 }
@@ -620,13 +626,14 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             const uint8_t *k = class_of(ijk);
             return k && (*k & CLASS) == c;
         };
-        // Voxels with w > 1/2 beside material: the first front.
+        // Voxels with w > 1/2 (or perhaps) beside material: the first front.
         tbb::enumerable_thread_specific<std::vector<Coord>> starts;
         tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t> &r) {
             std::vector<Coord> &out = starts.local();
             for (size_t li = r.begin(); li < r.end(); ++li)
                 for (openvdb::Index off = 0; off < 512; ++off) {
-                    if ((classes[li][off] & CLASS) != HIGH) continue;
+                    const uint8_t k = classes[li][off] & CLASS;
+                    if (k != HIGH && k != UNSURE) continue;
                     const Coord ijk = leaves[li]->offsetToGlobalCoord(off);
                     for (const Coord &step : FACE_STEPS)
                         if (is(ijk + step, MATERIAL)) {
@@ -637,22 +644,27 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
         });
         std::vector<Coord> front;
         for (const auto &v : starts) front.insert(front.end(), v.begin(), v.end());
-        std::vector<char> joins;
+        // Per voxel of the front: its class, once evaluated where unsure; whether it joins.
+        std::vector<std::pair<uint8_t, bool>> joins;
+        std::atomic<uint64_t> lazy{0};
         while (!front.empty()) {
             tbb::parallel_sort(front.begin(), front.end());
             front.erase(std::unique(front.begin(), front.end()), front.end());
-            joins.assign(front.size(), 0);
+            joins.assign(front.size(), {NO_CLASS, false});
             // Decided against the classes as they stand, so that the result does not depend
             // on the threads' schedule.
             tbb::parallel_for(tbb::blocked_range<size_t>(0, front.size()), [&](const tbb::blocked_range<size_t> &r) {
                 for (size_t i = r.begin(); i < r.end(); ++i) {
                     const Coord &ijk = front[i];
-                    if (!is(ijk, HIGH)) continue;
                     const Vec3d p = xform->indexToWorld(ijk);
+                    uint8_t k = *class_of(ijk) & CLASS;
+                    if (k == UNSURE) k = bin(mesh_tree(p)), ++lazy;
+                    joins[i].first = k;
+                    if (k != HIGH) continue;
                     for (const Coord &step : FACE_STEPS)
                         if (is(ijk + step, MATERIAL) &&
                             !mesh_tree.crosses(p, xform->indexToWorld(ijk + step), join_tol)) {
-                            joins[i] = 1;
+                            joins[i].second = true;
                             break;
                         }
                 }
@@ -660,10 +672,12 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             std::vector<Coord> next;
             FloatGrid::Accessor acc = grid->getAccessor();
             for (size_t i = 0; i < front.size(); ++i) {
-                if (!joins[i]) continue;
                 const Coord &ijk = front[i];
                 uint8_t &k = *class_of(ijk);
-                if ((k & CLASS) != HIGH) continue;
+                const uint8_t evaluated = joins[i].first;
+                if ((k & CLASS) != HIGH && (k & CLASS) != UNSURE) continue;
+                k = uint8_t((k & ~CLASS) | evaluated);
+                if (!joins[i].second) continue;
                 acc.setValueOnly(ijk, -std::abs(acc.getValue(ijk)));
                 // Joined, the voxel has the flood fill's sign again, or a new correction.
                 if (k & CORRECTED) {
@@ -675,10 +689,11 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 k = MATERIAL;
                 ++joined;
                 for (const Coord &step : FACE_STEPS)
-                    if (is(ijk + step, HIGH)) next.push_back(ijk + step);
+                    if (is(ijk + step, HIGH) || is(ijk + step, UNSURE)) next.push_back(ijk + step);
             }
             front.swap(next);
         }
+        evaluations += lazy;
     }
 
     // Band repair. meshToVolume's self-intersection cleanup drops the band voxels that its
