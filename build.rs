@@ -136,6 +136,8 @@ fn main() {
         // The AVX-512 kernels give the scalar kernels' results bit for bit: no mul+add may
         // become an FMA, which rounds once instead of twice.
         .flag("-ffp-contract=off")
+        // sqrt without the errno branch, so that it inlines and vectorises (errno is never read).
+        .flag("-fno-math-errno")
         .flag_if_supported("-Wno-deprecated-declarations")
         .flag_if_supported("-Wno-unused-parameter")
         .opt_level(3);

@@ -96,16 +96,6 @@ private:
     int turns_ = 0;
 };
 
-// Adds half the solid angle of triangle (a, b, c) seen from the origin, arg(den + i num) (Van
-// Oosterom and Strackee): positive when the origin is behind the triangle's counter-clockwise
-// normal, so that the halves of a closed mesh wound outward sum to 2π inside and 0 outside.
-void add_triangle_angle(const Vec3d &a, const Vec3d &b, const Vec3d &c, AngleSum &sum) {
-    const double la = a.length(), lb = b.length(), lc = c.length();
-    const double num = a.dot(b.cross(c));
-    const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-    if (num != 0.0 || den != 0.0) sum.add(den, num);
-}
-
 enum class Feature { Face, Vertex, Edge };
 
 // The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5)
@@ -177,29 +167,56 @@ public:
             nodes_.emplace_back();
             build(0, 0, uint32_t(tris.count));
         }
+        // What the winding number reads, packed in the order it reads it: the vertices are
+        // f32 on input, so single precision holds them exactly.
+        far_.reserve(nodes_.size());
+        for (const Node &n : nodes_)
+            far_.push_back({n.center, BETA * BETA * n.radius * n.radius, n.dipole / FOUR_PI,
+                            n.left, n.first, n.count});
+        for (auto &axis : corners_) axis.reserve(tris.count);
+        for (const uint32_t t : order_)
+            for (int c = 0; c < 3; ++c)
+                for (int k = 0; k < 3; ++k) corners_[3 * c + k].push_back(float(tris.corner(t, c)[k]));
+        for (int k = 0; k < 9; ++k) corner_axes_[k] = corners_[k].data();
     }
 
     // The generalized winding number at q: far nodes (distance > BETA · radius) by their
     // dipole, near leaves exactly (their solid angles summed as one product, one atan2).
     double operator()(const Vec3d &q) const {
-        if (nodes_.empty()) return 0.0;
+        if (far_.empty()) return 0.0;
         double w = 0.0;
         AngleSum sum;
         uint32_t stack[128];
         int top = 0;
         stack[top++] = 0;
         while (top > 0) {
-            const Node &n = nodes_[stack[--top]];
+            const Far &n = far_[stack[--top]];
             const Vec3d d = n.center - q;
             const double r2 = d.lengthSqr();
-            if (r2 > BETA * BETA * n.radius * n.radius) {
-                w += n.dipole.dot(d) / (r2 * std::sqrt(r2) * FOUR_PI);
+            if (r2 > n.reach2) {
+                w += n.dipole.dot(d) / (r2 * std::sqrt(r2));
             } else if (n.count > 0) {
-                for (uint32_t i = n.first; i < n.first + n.count; ++i) {
-                    const size_t t = order_[i];
-                    add_triangle_angle(tris_.corner(t, 0) - q, tris_.corner(t, 1) - q,
-                                       tris_.corner(t, 2) - q, sum);
+                // Half the solid angle of each triangle (a, b, c) seen from q is
+                // arg(den + i num) (Van Oosterom and Strackee): positive when q is behind
+                // the triangle's counter-clockwise normal, so that the halves of a closed
+                // mesh wound outward sum to 2π inside and 0 outside. Computed for a leaf's
+                // triangles at once (the compiler's vectors), then multiplied in.
+                double num[LEAF_SIZE], den[LEAF_SIZE];
+                const float *const *x = corner_axes_.data();
+                for (uint32_t j = 0; j < n.count; ++j) {
+                    const uint32_t i = n.first + j;
+                    const double ax = x[0][i] - q[0], ay = x[1][i] - q[1], az = x[2][i] - q[2];
+                    const double bx = x[3][i] - q[0], by = x[4][i] - q[1], bz = x[5][i] - q[2];
+                    const double cx = x[6][i] - q[0], cy = x[7][i] - q[1], cz = x[8][i] - q[2];
+                    const double la = std::sqrt(ax * ax + ay * ay + az * az);
+                    const double lb = std::sqrt(bx * bx + by * by + bz * bz);
+                    const double lc = std::sqrt(cx * cx + cy * cy + cz * cz);
+                    num[j] = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx);
+                    den[j] = la * lb * lc + (ax * bx + ay * by + az * bz) * lc +
+                             (bx * cx + by * cy + bz * cz) * la + (cx * ax + cy * ay + cz * az) * lb;
                 }
+                for (uint32_t j = 0; j < n.count; ++j)
+                    if (num[j] != 0.0 || den[j] != 0.0) sum.add(den[j], num[j]);
             } else {
                 // Median splits keep the depth under 32 for 2^32 triangles: 128 entries hold
                 // the pending siblings of any path.
@@ -328,10 +345,23 @@ private:
         build(n.left + 1, mid, last);
     }
 
+    // A node as the winding number reads it: squared distance beyond which its dipole
+    // (divided by 4π) stands for it.
+    struct Far {
+        Vec3d center;
+        double reach2;
+        Vec3d dipole;
+        uint32_t left, first, count;
+    };
+
     const Triangles &tris_;
     std::vector<uint32_t> order_;
     std::vector<Vec3d> centroid_;
     std::vector<Node> nodes_;
+    std::vector<Far> far_;
+    // order_'s triangles' corners, axis by axis: a x, y, z, then b's, then c's.
+    std::array<std::vector<float>, 9> corners_;
+    std::array<const float *, 9> corner_axes_{};
 };
 
 // The band repair's decision for one inactive voxel: its value and closest triangle when it
@@ -495,11 +525,19 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 // beyond, it is carried over from a neighbour. The nearest of the voxel's and
                 // its six neighbours' polygons is the closest one.
                 Nearest nearest(tris, features, vertex_normals, p);
+                // Neighbours mostly share a polygon: each is measured once.
+                std::array<int32_t, 7> seen;
+                size_t n_seen = 0;
+                const auto candidate = [&](int32_t c) {
+                    if (std::find(seen.begin(), seen.begin() + n_seen, c) != seen.begin() + n_seen) return;
+                    seen[n_seen++] = c;
+                    nearest.consider(c);
+                };
                 int32_t c = 0;
                 index.probeValue(ijk, c);  // the voxel's own polygon, active or not
-                nearest.consider(c);
+                candidate(c);
                 for (const Coord &step : FACE_STEPS)
-                    if (index.probeValue(ijk + step, c)) nearest.consider(c);
+                    if (index.probeValue(ijk + step, c)) candidate(c);
                 const int32_t t = nearest.triangle();
                 if (t < 0) {
                     ++n_unindexed;
