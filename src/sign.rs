@@ -21,7 +21,9 @@ use crate::{BuildSettings, Error, Result, TriangleMesh};
 
 /// The winding number above which a point counts as inside material in
 /// [`SignMode::Winding`]. Higher than ½: beside a stray open sheet the winding number reads
-/// about 0.55–0.65 where there is no material, and a sheet must not become material.
+/// about 0.55–0.65 where there is no material, and a sheet must not become material. Between
+/// ½ and this, a point is inside only where it reaches material without crossing the mesh
+/// (under a hole, see [`SignMode::Winding`]).
 pub const WINDING_THRESHOLD: f64 = 0.75;
 
 /// How a build decides which band voxels are inside material.
@@ -46,8 +48,12 @@ pub enum SignMode {
     /// to the other shell and says outside (use [`Winding`](Self::Winding) there).
     Exact,
     /// The generalized winding number w (inside where w > [`WINDING_THRESHOLD`]), evaluated
-    /// once per leaf, closest triangle and side where that decides, and per voxel where not:
-    /// for open, non-manifold and self-intersecting meshes, and overlapping shells.
+    /// once per leaf, closest patch and side where that decides, and per voxel where not:
+    /// for open, non-manifold and self-intersecting meshes, and overlapping shells. Under a
+    /// hole in the mesh w falls below the threshold in material the mesh encloses on its
+    /// other sides: voxels with w > ½ that reach material through such voxels without
+    /// crossing the mesh are inside too, so the material ends at the hole's cap w = ½
+    /// ([`SignReport::joined_voxels`]).
     Winding,
 }
 

@@ -500,11 +500,12 @@ fn material_under_a_slit_ends_at_the_slit_not_below_it() {
     assert_eq!(inside, [true, true, false, false]);
 }
 
-/// A 20 × 20 × 5 mm box (top at z = 0) and an open tube sheet of radius 7 from z = -2 to 6,
-/// normals outward: inside the tube above the box w reads 0.47–0.74 (a stray sheet, no
-/// material); inside the box beside the tube 0.5–0.75 too (material).
+/// A 20 × 20 × 5 mm box (top at z = 0.1, between voxel centres, so that the centres next to
+/// it lie on either side) and an open tube sheet of radius 7 from z = -2 to 6, normals
+/// outward: inside the tube above the box w reads 0.47–0.74 (a stray sheet, no material);
+/// inside the box beside the tube 0.5–0.75 too (material).
 fn box_with_a_stray_tube() -> TriangleMesh {
-    let (mut v, mut t) = cuboid(Vec3::new(-10.0, -10.0, -5.0), Vec3::new(10.0, 10.0, 0.0));
+    let (mut v, mut t) = cuboid(Vec3::new(-10.0, -10.0, -5.0), Vec3::new(10.0, 10.0, 0.1));
     let n = v.len() as u32;
     const SIDES: u32 = 64;
     for i in 0..SIDES {
@@ -532,24 +533,26 @@ fn a_stray_sheet_beside_material_stays_outside_and_the_material_beside_it_inside
         let p = k.as_dvec3() * H;
         let r = p.truncate().length();
         // Off the tube's sheet (a polygon of 64 sides: within 0.01 mm of r = 7).
-        if (r - 7.0).abs() < 0.05 || p.z.abs() < ON_SURFACE {
+        if (r - 7.0).abs() < 0.05 {
             continue;
         }
-        let in_box = p.x.abs() < 10.0 && p.y.abs() < 10.0 && p.z > -5.0 && p.z < 0.0;
+        let in_box = p.x.abs() < 10.0 && p.y.abs() < 10.0 && p.z > -5.0 && p.z < 0.1;
         let off_faces = 10.0 - p.x.abs().max(p.y.abs()) > ON_SURFACE
-            && -p.z > ON_SURFACE
+            && 0.1 - p.z > ON_SURFACE
             && p.z + 5.0 > ON_SURFACE;
         if in_box && off_faces && *v >= 0.0 {
             box_outside += 1;
         }
-        if !in_box && r < 7.0 && p.z > 0.0 && p.z < 6.0 {
+        if !in_box && r < 7.0 && p.z > 0.1 && p.z < 6.0 {
             tube_material += (*v < 0.0) as usize;
             high_in_tube += (exact_winding(&mesh, p) > 0.5) as usize;
         }
     }
     eprintln!("{tube_material} material voxels in the tube, {box_outside} outside in the box");
-    // The test means something: the tube's inside reads above 1/2 next to the box.
+    // The test means something: the tube's inside reads above 1/2 next to the box (without
+    // the crossing test the join fills the tube: 28,978 voxels joined instead of 2,620).
     assert!(high_in_tube > 1000, "{high_in_tube}");
+    assert!(report.joined_voxels > 0);
     assert_eq!(tube_material, 0);
     assert_eq!(box_outside, 0);
 }
