@@ -156,16 +156,18 @@ bool segment_meets(const Vec3d &p, const Vec3d &q, const Vec3d &a, const Vec3d &
 // sum (the dipole of its triangles seen from afar), its centre and radius.
 class WindingTree {
 public:
-    explicit WindingTree(const Triangles &tris) : tris_(tris) {
-        order_.resize(tris.count);
-        std::iota(order_.begin(), order_.end(), 0u);
+    explicit WindingTree(const Triangles &tris) : WindingTree(tris, all_of(tris)) {}
+
+    // Over the triangles `subset` only.
+    WindingTree(const Triangles &tris, std::vector<uint32_t> subset)
+        : tris_(tris), order_(std::move(subset)) {
         centroid_.resize(tris.count);
         for (size_t t = 0; t < tris.count; ++t)
             centroid_[t] = (tris.corner(t, 0) + tris.corner(t, 1) + tris.corner(t, 2)) / 3.0;
-        if (tris.count > 0) {
-            nodes_.reserve(4 * tris.count / LEAF_SIZE + 4);
+        if (!order_.empty()) {
+            nodes_.reserve(4 * order_.size() / LEAF_SIZE + 4);
             nodes_.emplace_back();
-            build(0, 0, uint32_t(tris.count));
+            build(0, 0, uint32_t(order_.size()));
         }
         // What the winding number reads, packed in the order it reads it: the vertices are
         // f32 on input, so single precision holds them exactly.
@@ -173,7 +175,7 @@ public:
         for (const Node &n : nodes_)
             far_.push_back({n.center, BETA * BETA * n.radius * n.radius, n.dipole / FOUR_PI,
                             n.left, n.first, n.count});
-        for (auto &axis : corners_) axis.reserve(tris.count);
+        for (auto &axis : corners_) axis.reserve(order_.size());
         for (const uint32_t t : order_)
             for (int c = 0; c < 3; ++c)
                 for (int k = 0; k < 3; ++k) corners_[3 * c + k].push_back(float(tris.corner(t, c)[k]));
@@ -286,6 +288,12 @@ public:
     }
 
 private:
+    static std::vector<uint32_t> all_of(const Triangles &tris) {
+        std::vector<uint32_t> all(tris.count);
+        std::iota(all.begin(), all.end(), 0u);
+        return all;
+    }
+
     static constexpr uint32_t LEAF_SIZE = 8;
     // Far-field accuracy: the dipole term's relative error is about (1/BETA)²; the
     // decisions it feeds compare w with thresholds 0.25 apart from the values 0 and 1.
@@ -381,6 +389,7 @@ struct VoxelSide {
     bool inside;      // by the closest feature's pseudonormal
     bool uncertain;   // the feature's pseudonormal says nothing (open or non-manifold edge)
     bool suspect;     // the closest triangle needs a search over the whole mesh
+    bool flooded;     // inside by OpenVDB's flood fill
     uint32_t patch;   // the closest triangle's (SignTriangle::patch)
 };
 
@@ -489,6 +498,82 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
     const bool winding = params.method == SignMethod::Winding;
     // The triangles' hierarchy: closest triangles (exact and repair), winding numbers.
     const WindingTree mesh_tree(tris);
+    // A closed patch (no open, non-manifold or misoriented edge) wound outward around a
+    // volume adds exactly 1 to w inside it and 0 outside, as its closest feature's
+    // pseudonormal says: near it, w is that plus the winding number of the rest of the mesh,
+    // often a small part (a stray sheet beside a closed body). A tree per such patch (for
+    // its closest features) and one over the other triangles give it; with many closed
+    // patches, the whole tree does.
+    std::vector<int32_t> own_tree_of;  // by patch: index in own_trees, or -1
+    std::vector<WindingTree> own_trees;
+    std::unique_ptr<WindingTree> rest_tree;
+    if (winding) {
+        uint32_t patches = 0;
+        for (size_t t = 0; t < tris.count; ++t) patches = std::max(patches, features[t].patch + 1);
+        std::vector<char> open(patches, 0);
+        std::vector<double> volume(patches, 0.0);
+        Vec3d lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        for (size_t t = 0; t < tris.count; ++t) {
+            const SignTriangle &f = features[t];
+            open[f.patch] |= f.uncertain_edges[0] || f.uncertain_edges[1] || f.uncertain_edges[2];
+            const Vec3d a = tris.corner(t, 0), b = tris.corner(t, 1), c = tris.corner(t, 2);
+            volume[f.patch] += a.dot(b.cross(c)) / 6.0;
+            for (const Vec3d &v : {a, b, c})
+                lo = openvdb::math::minComponent(lo, v), hi = openvdb::math::maxComponent(hi, v);
+        }
+        // Wound outward around a volume: not a flat double-sided sheet, nor inside out.
+        const double some_volume = 1e-6 * std::pow((hi - lo).length(), 3);
+        constexpr uint32_t MOST_OWN_TREES = 16;
+        std::vector<std::vector<uint32_t>> members;
+        std::vector<uint32_t> rest;
+        own_tree_of.assign(patches, -1);
+        for (uint32_t p = 0; p < patches; ++p)
+            if (!open[p] && volume[p] > some_volume) {
+                own_tree_of[p] = int32_t(members.size());
+                members.emplace_back();
+            }
+        if (!members.empty() && members.size() <= MOST_OWN_TREES) {
+            for (size_t t = 0; t < tris.count; ++t) {
+                const int32_t k = own_tree_of[features[t].patch];
+                (k < 0 ? rest : members[size_t(k)]).push_back(uint32_t(t));
+            }
+            own_trees.reserve(members.size());
+            for (auto &m : members) own_trees.emplace_back(tris, std::move(m));
+            rest_tree = std::make_unique<WindingTree>(tris, std::move(rest));
+        } else {
+            own_tree_of.clear();
+        }
+    }
+    // Whether q lies inside own tree j's patch, by the patch's own closest feature (exact for
+    // a closed patch that does not cross itself); -1 where that feature says nothing.
+    const auto inside_own = [&](const Vec3d &q, size_t j) {
+        Nearest own(tris, features, vertex_normals, q);
+        own_trees[j].find_nearest(own);
+        bool uncertain = false;
+        const double side = own.triangle() < 0 ? 0.0 : own.side(uncertain);
+        return side == 0.0 || !std::isfinite(side) ? -1 : int(side < 0.0);
+    };
+    // w at q, a voxel's centre nearest the given patch (-1: unknown). Inside a closed patch
+    // it is material whatever the rest of the mesh adds: a stray sheet does not take
+    // material from a closed body (w reads 1 there then, or more).
+    const auto winding_at = [&](const Vec3d &q, int32_t patch) {
+        if (own_trees.empty()) return mesh_tree(q);
+        if (patch < 0 || own_tree_of[size_t(patch)] < 0) {
+            const double w = mesh_tree(q);
+            if (w > params.threshold) return w;
+            for (size_t j = 0; j < own_trees.size(); ++j)
+                if (inside_own(q, j) == 1) return 1.0;
+            return w;
+        }
+        double w = (*rest_tree)(q);
+        bool in_closed = false;
+        for (size_t j = 0; j < own_trees.size(); ++j) {
+            const int in = inside_own(q, j);
+            if (in < 0) return mesh_tree(q);
+            w += in, in_closed |= in == 1;
+        }
+        return in_closed ? std::max(w, 1.0) : w;
+    };
     const float background = tree.background();
     // Centres this near the surface are on it within OpenVDB's f32 index arithmetic: either
     // sign is right, and the plain build's stands.
@@ -551,7 +636,8 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 // Seen at an edge or corner from near the surface, a neighbour's triangle is
                 // often a facet beside the closest one, and its pseudonormal can be wrong.
                 const bool suspect = !nearest.on_face() && dist < h;
-                sides.push_back({it.pos(), dist, side < 0.0, uncertain, suspect, features[t].patch});
+                sides.push_back({it.pos(), dist, side < 0.0, uncertain, suspect, *it < 0.0f,
+                                 features[t].patch});
             }
             // Decisions: inside or not, per voxel.
             std::array<bool, 512> decide_inside{};
@@ -576,7 +662,8 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 }
             } else {
                 const auto per_voxel = [&](const VoxelSide &s) {
-                    const double w = mesh_tree(xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset)));
+                    const double w =
+                        winding_at(xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset)), int32_t(s.patch));
                     ++n_eval;
                     n_amb += ambiguous(w);
                     decide_inside[s.offset] = w > threshold;
@@ -588,7 +675,10 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                 // of the patch form one region, joined across those edges, that no other
                 // surface enters (it would be nearer), so they see one smooth w: two samples
                 // that agree decide the group; else, or where the feature is open or
-                // non-manifold, every voxel is evaluated.
+                // non-manifold, every voxel is evaluated. Voxel centres are no region, though:
+                // two can be nearest the patch on either side of another surface that passes
+                // between them farther off; where that is a closed patch, the check below
+                // catches a voxel the group calls outside.
                 std::sort(sides.begin(), sides.end(), [](const VoxelSide &x, const VoxelSide &y) {
                     return x.patch != y.patch ? x.patch < y.patch : x.inside < y.inside;
                 });
@@ -605,10 +695,12 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     }
                     double wn = 0.0, wf = 0.0;
                     if (!mixed) {
-                        wn = mesh_tree(xform->indexToWorld(leaf.offsetToGlobalCoord(near->offset)));
-                        wf = near == far ? wn
-                                         : mesh_tree(xform->indexToWorld(
-                                               leaf.offsetToGlobalCoord(far->offset)));
+                        const auto at = [&](const VoxelSide *v) {
+                            return winding_at(xform->indexToWorld(leaf.offsetToGlobalCoord(v->offset)),
+                                              int32_t(v->patch));
+                        };
+                        wn = at(near);
+                        wf = near == far ? wn : at(far);
                         n_eval += near == far ? 1 : 2;
                         mixed = (wn > threshold) != (wf > threshold);
                     }
@@ -629,6 +721,14 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             for (const VoxelSide &s : sides) {
                 if (!decided[s.offset]) continue;
                 const float v = leaf.getValue(s.offset);
+                // Inside a closed patch is material (see winding_at); the flood fill, right
+                // inside closed patches, says where to look.
+                if (winding && !decide_inside[s.offset] && s.flooded && !own_trees.empty()) {
+                    const Vec3d p = xform->indexToWorld(leaf.offsetToGlobalCoord(s.offset));
+                    for (size_t j = 0; j < own_trees.size() && !decide_inside[s.offset]; ++j)
+                        if (inside_own(p, j) == 1)
+                            decide_inside[s.offset] = true, classes[li][s.offset] = MATERIAL;
+                }
                 const bool inside = decide_inside[s.offset];
                 if ((v < 0.0f) == inside) continue;
                 const float mag = std::min(float(s.distance), background);
@@ -696,7 +796,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
                     const Coord &ijk = front[i];
                     const Vec3d p = xform->indexToWorld(ijk);
                     uint8_t k = *class_of(ijk) & CLASS;
-                    if (k == UNSURE) k = bin(mesh_tree(p)), ++lazy;
+                    if (k == UNSURE) k = bin(winding_at(p, -1)), ++lazy;
                     joins[i].first = k;
                     if (k != HIGH) continue;
                     for (const Coord &step : FACE_STEPS)
@@ -801,7 +901,7 @@ std::unique_ptr<Grid> mesh_to_level_set_signed(rust::Slice<const MeshPoint> poin
             const bool on_it = dist <= on_surface;
             bool inside = on_it ? flood_inside : side < 0.0;
             if (winding && !on_it) {
-                const double w = mesh_tree(p);
+                const double w = winding_at(p, int32_t(features[size_t(nearest.triangle())].patch));
                 out.evaluated = true;
                 out.ambiguous = ambiguous(w);
                 inside = w > threshold;

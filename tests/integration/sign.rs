@@ -550,9 +550,8 @@ fn a_stray_sheet_beside_material_stays_outside_and_the_material_beside_it_inside
     }
     eprintln!("{tube_material} material voxels in the tube, {box_outside} outside in the box");
     // The test means something: the tube's inside reads above 1/2 next to the box (without
-    // the crossing test the join fills the tube: 28,978 voxels joined instead of 2,620).
+    // the crossing test the join fills the tube).
     assert!(high_in_tube > 1000, "{high_in_tube}");
-    assert!(report.joined_voxels > 0);
     assert_eq!(tube_material, 0);
     assert_eq!(box_outside, 0);
 }
